@@ -1,0 +1,552 @@
+"""The elastic-joint robot: a Pinocchio model plus the motor layer of Spong's reduced model.
+
+Link side (eq. 4) and motor side (eq. 5)::
+
+    M(q) q_ddot + C(q, q_dot) q_dot + g(q) = tau_J + tau_ext - D_J (q_dot - theta_dot) - tau_Fq
+    B theta_ddot + tau_J = tau_m - D_J (theta_dot - q_dot) - tau_F(theta_dot)
+    tau_J = K_J (theta - q)                                   (eq. 1)
+
+Every rigid-body quantity (M, C, g, frame placements and Jacobians, kinetic and
+potential energy) comes from Pinocchio; this module adds only the diagonal
+motor inertia ``B``, stiffness ``K_J``, damping ``D_J`` and friction.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ModelError, ParameterError
+from .friction import FrictionModel, NoFriction, ViscousFriction
+
+__all__ = ["ElasticRobot", "State", "PowerTerms", "load_robot"]
+
+ArrayLike = Any
+
+#: Pinocchio joint types the elastic model supports: one position, one velocity.
+_SUPPORTED_JOINT_PREFIXES = ("JointModelR", "JointModelP")
+_UNSUPPORTED_JOINT_PREFIXES = ("JointModelRUB",)  # continuous joints: nq = 2 (cos, sin)
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _positive_vector(name: str, value: ArrayLike, n: int, *, strict: bool) -> np.ndarray:
+    """Broadcast ``value`` to ``n`` finite entries, > 0 (strict) or >= 0; read-only copy."""
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(name, value, "must be a number or a sequence of numbers") from exc
+    if arr.ndim != 1:
+        raise ParameterError(name, value, "must be a scalar or a 1-D sequence")
+    if arr.size == 1:
+        arr = np.full(n, arr[0])
+    elif arr.size != n:
+        raise ParameterError(name, value, f"must have 1 or {n} entries (one per joint), has {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(name, value, "must be finite")
+    if strict and np.any(arr <= 0.0):
+        raise ParameterError(name, value, "must be > 0")
+    if not strict and np.any(arr < 0.0):
+        raise ParameterError(name, value, "must be >= 0")
+    return _readonly(arr)
+
+
+@dataclass(frozen=True)
+class State:
+    """The state of an elastic-joint robot.
+
+    Attributes:
+        q: link positions [rad].
+        dq: link velocities [rad/s].
+        theta: motor positions, reflected through the gear [rad].
+        dtheta: motor velocities [rad/s].
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    theta: np.ndarray
+    dtheta: np.ndarray
+
+    def as_vector(self) -> np.ndarray:
+        """``[q, dq, theta, dtheta]`` as one new array of size 4n."""
+        return np.concatenate([self.q, self.dq, self.theta, self.dtheta])
+
+    @classmethod
+    def from_vector(cls, x: ArrayLike) -> State:
+        x = np.asarray(x, dtype=float)
+        n = x.size // 4
+        return cls(*(x[i * n : (i + 1) * n].copy() for i in range(4)))
+
+
+@dataclass(frozen=True)
+class PowerTerms:
+    """The power exchanged with the environment (eq. 9) and dissipated inside [W].
+
+    ``dE_J/dt = external + motor - internal``.
+
+    Attributes:
+        external: ``q_dot^T tau_ext``, power of the external forces.
+        motor: ``theta_dot^T (tau_m - tau_F)``, power of the motors net of motor friction.
+        internal: power lost to joint damping and link-side friction (zero in the report).
+    """
+
+    external: float
+    motor: float
+    internal: float
+
+    @property
+    def total(self) -> float:
+        return self.external + self.motor - self.internal
+
+
+class ElasticRobot:
+    """A serial robot with elastic joints: Pinocchio's rigid links plus a motor layer.
+
+    Build it with :meth:`from_urdf` or :func:`load_robot`. The arrays it hands
+    out (parameters, matrices) are fresh copies or read-only.
+
+    Attributes:
+        model: the Pinocchio model (links only, locked joints removed).
+        data: a Pinocchio data for ``model``, used by the methods below.
+        name: the robot's name.
+        joint_names: the names of the ``n`` elastic joints, in model order.
+        motor_inertia: ``B``, diagonal [kg m^2], read-only (n,).
+        joint_stiffness: ``K_J``, diagonal [Nm/rad], read-only (n,).
+        joint_damping: ``D_J``, diagonal [Nms/rad], read-only (n,).
+        motor_friction: friction model on the motor side, ``tau_F(theta_dot)``.
+        link_friction: friction model on the link side, ``tau_Fq(q_dot)``.
+        tip_frame: the name of the default tool-tip frame.
+        locked_joints: joints of the URDF fixed at a position (name -> position).
+        urdf_path: the file the model was read from, if any.
+        package_dirs: directories used to resolve ``package://`` meshes.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        motor_inertia: ArrayLike,
+        joint_stiffness: ArrayLike,
+        joint_damping: ArrayLike = 0.0,
+        motor_friction: FrictionModel | float | None = None,
+        link_friction: FrictionModel | float | None = None,
+        name: str | None = None,
+        tip_frame: str | None = None,
+        locked_joints: Mapping[str, float] | None = None,
+        urdf_path: Path | None = None,
+        package_dirs: Sequence[str] = (),
+    ) -> None:
+        _check_joint_types(model, urdf_path)
+        n = model.nv
+        self.model = model
+        self.data = model.createData()
+        self.name = name or model.name
+        self.n = n
+        self.joint_names: tuple[str, ...] = tuple(model.names[1:])
+        self.motor_inertia = _positive_vector("motor_inertia", motor_inertia, n, strict=True)
+        self.joint_stiffness = _positive_vector("joint_stiffness", joint_stiffness, n, strict=True)
+        self.joint_damping = _positive_vector("joint_damping", joint_damping, n, strict=False)
+        self.motor_friction = _friction(motor_friction, n, "motor_friction")
+        self.link_friction = _friction(link_friction, n, "link_friction")
+        if tip_frame is None:
+            tip_frame = model.frames[len(model.frames) - 1].name
+        self.tip_frame = tip_frame
+        self.frame_id(tip_frame)  # validates
+        self.locked_joints = dict(locked_joints or {})
+        self.urdf_path = urdf_path
+        self.package_dirs = tuple(str(p) for p in package_dirs)
+        self._inv_stiffness = _readonly(1.0 / self.joint_stiffness)
+
+    # ------------------------------------------------------------------ build
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        *,
+        motor_inertia: ArrayLike,
+        joint_stiffness: ArrayLike,
+        joint_damping: ArrayLike = 0.0,
+        motor_friction: FrictionModel | float | None = None,
+        link_friction: FrictionModel | float | None = None,
+        gravity: ArrayLike = (0.0, 0.0, -9.81),
+        locked_joints: Mapping[str, float] | None = None,
+        tip_frame: str | None = None,
+        package_dirs: Sequence[str | Path] = (),
+        name: str | None = None,
+    ) -> ElasticRobot:
+        """Build an elastic-joint robot from a URDF file.
+
+        Args:
+            path: the URDF file.
+            motor_inertia: ``B`` [kg m^2], scalar (every joint) or one per joint, > 0.
+            joint_stiffness: ``K_J`` [Nm/rad], scalar or per joint, > 0.
+            joint_damping: ``D_J`` [Nms/rad], scalar or per joint, >= 0.
+            motor_friction: a :class:`~elasticjoint.friction.FrictionModel`, or a
+                number ``D_v`` [Nms/rad] for viscous friction, or None (no friction).
+            link_friction: the same, on the link side.
+            gravity: gravity acceleration in the world frame [m/s^2].
+            locked_joints: URDF joints to fix (name -> position [rad]), e.g. a
+                gripper's fingers; they are removed with Pinocchio's reduced model.
+            tip_frame: the default tool-tip frame (default: the last frame).
+            package_dirs: directories that hold the ``package://`` meshes.
+            name: the robot's name (default: the URDF's).
+
+        Raises:
+            ModelError: the file does not exist, is not a valid URDF, or has a
+                joint type the elastic model does not support.
+            ParameterError: a parameter has a wrong shape or sign.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ModelError(f"URDF file not found: {str(path)!r}", path)
+        try:
+            full = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"cannot read URDF {str(path)!r}: {exc}", path) from exc
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ParameterError("gravity", gravity, "must be 3 finite numbers [m/s^2]")
+        locked = dict(locked_joints or {})
+        model = _reduce(full, locked, path) if locked else full
+        model.gravity = pin.Motion(g, np.zeros(3))
+        return cls(
+            model,
+            motor_inertia=motor_inertia,
+            joint_stiffness=joint_stiffness,
+            joint_damping=joint_damping,
+            motor_friction=motor_friction,
+            link_friction=link_friction,
+            name=name,
+            tip_frame=tip_frame,
+            locked_joints=locked,
+            urdf_path=path,
+            package_dirs=tuple(str(p) for p in package_dirs),
+        )
+
+    def with_parameters(self, **changes: Any) -> ElasticRobot:
+        """A copy with some motor-layer parameters changed (same Pinocchio model).
+
+        Keys: ``motor_inertia``, ``joint_stiffness``, ``joint_damping``,
+        ``motor_friction``, ``link_friction``, ``tip_frame``, ``name``.
+        """
+        allowed = {
+            "motor_inertia",
+            "joint_stiffness",
+            "joint_damping",
+            "motor_friction",
+            "link_friction",
+            "tip_frame",
+            "name",
+        }
+        unknown = set(changes) - allowed
+        if unknown:
+            raise ParameterError("with_parameters", sorted(unknown), f"unknown; allowed: {sorted(allowed)}")
+        kwargs: dict[str, Any] = {
+            "motor_inertia": self.motor_inertia,
+            "joint_stiffness": self.joint_stiffness,
+            "joint_damping": self.joint_damping,
+            "motor_friction": self.motor_friction,
+            "link_friction": self.link_friction,
+            "tip_frame": self.tip_frame,
+            "name": self.name,
+        }
+        kwargs.update(changes)
+        return ElasticRobot(
+            self.model.copy(),
+            locked_joints=self.locked_joints,
+            urdf_path=self.urdf_path,
+            package_dirs=self.package_dirs,
+            **kwargs,
+        )
+
+    # ------------------------------------------------------------ checking
+    def _vector(self, name: str, value: ArrayLike) -> np.ndarray:
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (self.n,):
+            raise ParameterError(name, value, f"must have shape ({self.n},), has {arr.shape}")
+        return arr
+
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio's index of a frame or link name; ModelError naming it if absent."""
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
+            names = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
+            raise ModelError(f"robot {self.name!r} has no link or frame {frame!r}; links: {names}", frame)
+        return self.model.getFrameId(frame)
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravity acceleration in the world frame [m/s^2]."""
+        return np.array(self.model.gravity.linear)
+
+    # --------------------------------------------------------- rigid bodies
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
+        """Link inertia matrix ``M(q)`` [kg m^2] (Pinocchio's CRBA), symmetric."""
+        M = np.triu(pin.crba(self.model, self.data, self._vector("q", q)))
+        return M + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
+        """Coriolis matrix ``C(q, dq)`` with ``dM/dt - 2C`` skew-symmetric (Christoffel)."""
+        return pin.computeCoriolisMatrix(
+            self.model, self.data, self._vector("q", q), self._vector("dq", dq)
+        ).copy()
+
+    def gravity(self, q: ArrayLike) -> np.ndarray:
+        """Gravity torque ``g(q) = (dU_g/dq)^T`` [Nm]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._vector("q", q)).copy()
+
+    def nonlinear_effects(self, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
+        """``C(q, dq) dq + g(q)`` [Nm]."""
+        return pin.nonLinearEffects(
+            self.model, self.data, self._vector("q", q), self._vector("dq", dq)
+        ).copy()
+
+    def link_acceleration(self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike) -> np.ndarray:
+        """Forward dynamics of the links for generalized force ``tau`` (Pinocchio's ABA)."""
+        return pin.aba(
+            self.model, self.data, self._vector("q", q), self._vector("dq", dq), self._vector("tau", tau)
+        ).copy()
+
+    def point_position(
+        self, q: ArrayLike, frame: str | None = None, offset: ArrayLike = (0.0, 0.0, 0.0)
+    ) -> np.ndarray:
+        """World position [m] of the point at ``offset`` (in the frame's axes) on a link or frame."""
+        fid = self.frame_id(frame or self.tip_frame)
+        pin.framesForwardKinematics(self.model, self.data, self._vector("q", q))
+        oMf = self.data.oMf[fid]
+        return oMf.translation + oMf.rotation @ _offset(offset)
+
+    def point_jacobian(
+        self, q: ArrayLike, frame: str | None = None, offset: ArrayLike = (0.0, 0.0, 0.0)
+    ) -> np.ndarray:
+        """Positional Jacobian (3, n) of a point on a link, world axes: ``v_p = J dq``.
+
+        The point is at ``offset`` [m] from the frame's origin, in the frame's
+        axes (for the elbow3r links, ``(d, 0, 0)`` is ``d`` metres along the link
+        from its joint). Used for eq. 19, ``tau_ext = J^T F_ext``.
+        """
+        fid = self.frame_id(frame or self.tip_frame)
+        q = self._vector("q", q)
+        J6 = pin.computeFrameJacobian(self.model, self.data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        r = self.data.oMf[fid].rotation @ _offset(offset)
+        # v_p = v_frame + omega x r = J_v dq - r x (J_w dq)
+        return J6[:3] - np.cross(r, J6[3:].T).T
+
+    # ------------------------------------------------------------- energies
+    def joint_torque(self, q: ArrayLike, theta: ArrayLike) -> np.ndarray:
+        """Elastic joint torque ``tau_J = K_J (theta - q)`` [Nm] (eq. 1)."""
+        return self.joint_stiffness * (self._vector("theta", theta) - self._vector("q", q))
+
+    def link_kinetic_energy(self, q: ArrayLike, dq: ArrayLike) -> float:
+        """``0.5 dq^T M(q) dq`` [J], from Pinocchio."""
+        return float(
+            pin.computeKineticEnergy(self.model, self.data, self._vector("q", q), self._vector("dq", dq))
+        )
+
+    def motor_kinetic_energy(self, dtheta: ArrayLike) -> float:
+        """``0.5 dtheta^T B dtheta`` [J]."""
+        dtheta = self._vector("dtheta", dtheta)
+        return 0.5 * float(np.dot(self.motor_inertia * dtheta, dtheta))
+
+    def gravity_potential(self, q: ArrayLike) -> float:
+        """Gravity potential ``U_g(q)`` [J] (zero at the world origin's height), from Pinocchio."""
+        return float(pin.computePotentialEnergy(self.model, self.data, self._vector("q", q)))
+
+    def elastic_potential(self, q: ArrayLike, theta: ArrayLike) -> float:
+        """``0.5 (theta - q)^T K_J (theta - q)`` [J] (eq. 7)."""
+        d = self._vector("theta", theta) - self._vector("q", q)
+        return 0.5 * float(np.dot(self.joint_stiffness * d, d))
+
+    def total_energy(self, q: ArrayLike, dq: ArrayLike, theta: ArrayLike, dtheta: ArrayLike) -> float:
+        """Total mechanical energy ``E_J`` [J] (eq. 8)."""
+        return (
+            self.link_kinetic_energy(q, dq)
+            + self.motor_kinetic_energy(dtheta)
+            + self.gravity_potential(q)
+            + self.elastic_potential(q, theta)
+        )
+
+    def motor_friction_torque(self, dtheta: ArrayLike) -> np.ndarray:
+        """``tau_F(theta_dot)`` [Nm], the torque motor friction takes away."""
+        return self.motor_friction.torque(self._vector("dtheta", dtheta))
+
+    def power_terms(
+        self,
+        dq: ArrayLike,
+        theta_dot: ArrayLike,
+        tau_m: ArrayLike,
+        tau_ext: ArrayLike | None = None,
+    ) -> PowerTerms:
+        """The two power terms of eq. 9 and the internal dissipation [W].
+
+        ``dE_J/dt = dq^T tau_ext + theta_dot^T (tau_m - tau_F) - P_internal`` where
+        ``P_internal = (theta_dot - dq)^T D_J (theta_dot - dq) + dq^T tau_Fq(dq)``.
+        """
+        dq = self._vector("dq", dq)
+        dth = self._vector("theta_dot", theta_dot)
+        tau_m = self._vector("tau_m", tau_m)
+        ext = 0.0 if tau_ext is None else float(np.dot(dq, self._vector("tau_ext", tau_ext)))
+        motor = float(np.dot(dth, tau_m - self.motor_friction.torque(dth)))
+        rel = dth - dq
+        internal = float(np.dot(rel, self.joint_damping * rel)) + self.link_friction.power(dq)
+        return PowerTerms(external=ext, motor=motor, internal=internal)
+
+    # ---------------------------------------------------------------- states
+    def equilibrium_state(self, q: ArrayLike) -> State:
+        """The static equilibrium at link position ``q``: ``theta = q + K_J^-1 g(q)``, at rest."""
+        q = self._vector("q", q).copy()
+        theta = q + self._inv_stiffness * self.gravity(q)
+        z = np.zeros(self.n)
+        return State(q=q, dq=z, theta=theta, dtheta=z.copy())
+
+    def state(self, q: ArrayLike, dq: ArrayLike, theta: ArrayLike, dtheta: ArrayLike) -> State:
+        """A checked :class:`State` (shapes (n,), finite)."""
+        parts = {}
+        for key, value in (("q", q), ("dq", dq), ("theta", theta), ("dtheta", dtheta)):
+            arr = self._vector(key, value).copy()
+            if not np.all(np.isfinite(arr)):
+                raise ParameterError(key, value, "must be finite")
+            parts[key] = arr
+        return State(**parts)
+
+    def neutral_state(self) -> State:
+        """All positions and velocities zero."""
+        z = np.zeros(self.n)
+        return State(z.copy(), z.copy(), z.copy(), z.copy())
+
+    def __repr__(self) -> str:
+        return f"ElasticRobot({self.name!r}, n={self.n})"
+
+    def __str__(self) -> str:
+        g = self.gravity_vector
+        lines = [
+            f"ElasticRobot {self.name!r}: {self.n} elastic joints, tip frame {self.tip_frame!r}",
+            f"  gravity [m/s^2]: ({g[0]:g}, {g[1]:g}, {g[2]:g})",
+            f"  motor friction: {self.motor_friction!r}",
+            f"  link friction:  {self.link_friction!r}",
+            "  joint        B [kg m^2]   K_J [Nm/rad]   D_J [Nms/rad]",
+        ]
+        for i, jn in enumerate(self.joint_names):
+            lines.append(
+                f"  {jn:<12} {self.motor_inertia[i]:<12.6g} {self.joint_stiffness[i]:<14.6g} "
+                f"{self.joint_damping[i]:<.6g}"
+            )
+        if self.locked_joints:
+            locked = ", ".join(f"{k} = {v:g}" for k, v in self.locked_joints.items())
+            lines.append(f"  locked joints: {locked}")
+        if self.urdf_path is not None:
+            lines.append(f"  urdf: {self.urdf_path}")
+        return "\n".join(lines)
+
+
+def _offset(offset: ArrayLike) -> np.ndarray:
+    o = np.asarray(offset, dtype=float)
+    if o.shape != (3,) or not np.all(np.isfinite(o)):
+        raise ParameterError("offset", offset, "must be 3 finite numbers [m] in the frame's axes")
+    return o
+
+
+def _friction(value: FrictionModel | float | None, n: int, name: str) -> FrictionModel:
+    if value is None:
+        return NoFriction()
+    if isinstance(value, FrictionModel):
+        return value.broadcast(n)
+    if isinstance(value, (int, float, np.floating, np.integer, list, tuple, np.ndarray)):
+        return ViscousFriction(value).broadcast(n)
+    raise ParameterError(name, value, "must be a FrictionModel, a viscous coefficient or None")
+
+
+def _check_joint_types(model: pin.Model, source: Any) -> None:
+    for jid in range(1, model.njoints):
+        short = model.joints[jid].shortname()
+        name = model.names[jid]
+        if short.startswith(_UNSUPPORTED_JOINT_PREFIXES) or not short.startswith(
+            _SUPPORTED_JOINT_PREFIXES
+        ):
+            raise ModelError(
+                f"joint {name!r} has type {short}, which the elastic-joint model does not support "
+                "(only revolute and prismatic joints with one position and one velocity; "
+                "continuous, floating and planar joints are not supported: lock them or change "
+                "the URDF)",
+                source,
+            )
+
+
+def _reduce(model: pin.Model, locked: Mapping[str, float], source: Any) -> pin.Model:
+    q_ref = pin.neutral(model)
+    ids = []
+    for jname, pos in locked.items():
+        if not model.existJointName(jname):
+            raise ModelError(
+                f"cannot lock joint {jname!r}: the URDF has no such joint; joints: {list(model.names[1:])}",
+                source,
+            )
+        jid = model.getJointId(jname)
+        if model.nqs[jid] != 1:
+            raise ModelError(f"cannot lock joint {jname!r}: it has {model.nqs[jid]} coordinates", source)
+        q_ref[model.idx_qs[jid]] = float(pos)
+        ids.append(jid)
+    return pin.buildReducedModel(model, ids, q_ref)
+
+
+def load_robot(name: str, **overrides: Any) -> ElasticRobot:
+    """Load a robot by name with its bundled elastic parameters.
+
+    ``"elbow3r"`` is the report's 3R elbow (B = diag(0.45, 0.3037, 0.1199)
+    kg m^2, K_J = 9000 Nm/rad, D_v = 0.8 Nms/rad, gravity 9.81 m/s^2 along -z);
+    the other names are arms shipped by example-robot-data (see
+    :func:`elasticjoint.catalog.available_robots`). Keyword arguments override
+    the sidecar's values, with the names of :meth:`ElasticRobot.from_urdf`.
+
+    Raises:
+        ModelError: the name is unknown (the message lists the available robots).
+    """
+    from .catalog import describe_robot
+    from .sidecar import load_sidecar
+
+    desc = describe_robot(name)
+    model_joints = _arm_joint_names(desc)
+    kwargs: dict[str, Any] = {
+        "tip_frame": desc.tip_frame,
+        "locked_joints": dict(desc.locked_joints),
+        "package_dirs": desc.package_dirs,
+        "name": desc.name,
+    }
+    if desc.sidecar_path is not None:
+        side = load_sidecar(desc.sidecar_path)
+        arrays = side.arrays(model_joints)
+        kwargs.update(
+            motor_inertia=arrays["motor_inertia"],
+            joint_stiffness=arrays["stiffness"],
+            joint_damping=arrays["damping"],
+            motor_friction=_sidecar_friction(arrays),
+        )
+        if side.gravity is not None:
+            kwargs["gravity"] = side.gravity
+        if side.tip_frame:
+            kwargs["tip_frame"] = side.tip_frame
+        if side.locked:
+            kwargs["locked_joints"] = {**kwargs["locked_joints"], **dict(side.locked)}
+    kwargs.update(overrides)
+    return ElasticRobot.from_urdf(desc.urdf_path, **kwargs)
+
+
+def _arm_joint_names(desc: Any) -> tuple[str, ...]:
+    return tuple(desc.arm_joints)
+
+
+def _sidecar_friction(arrays: Mapping[str, np.ndarray]) -> FrictionModel:
+    from .friction import CoulombViscousFriction
+
+    if np.any(arrays["coulomb"] > 0.0):
+        return CoulombViscousFriction(
+            arrays["coulomb"], arrays["viscous"], float(np.max(arrays["coulomb_velocity"]))
+        )
+    return ViscousFriction(arrays["viscous"])
