@@ -1,0 +1,157 @@
+"""Motor-side PD control with gravity compensation (eq. 22) and a full feedforward option.
+
+The report's law (section 5.1)::
+
+    tau_m = tau_d + K_P (theta_d - theta) - K_D theta_dot
+    theta_d = q_d + K_J^-1 g(q_d),    tau_d = g(q_d)                      (eq. 22)
+
+uses only the motor encoders and the desired link positions. The option
+``feedforward="full"`` uses the elastic-joint inverse dynamics along the
+desired trajectory instead::
+
+    tau_Jd  = M(q_d) q_d'' + C(q_d, q_d') q_d' + g(q_d)            (link side, eq. 4)
+    theta_d = q_d + K_J^-1 tau_Jd,   theta_d' = q_d' + K_J^-1 tau_Jd'
+    tau_d   = B theta_d'' + tau_Jd                                  (motor side, eq. 5)
+    tau_m   = tau_d + K_P (theta_d - theta) + K_D (theta_d' - theta_dot)
+
+``tau_Jd'`` comes from Pinocchio's RNEA derivatives and the trajectory's third
+derivative; ``theta_d''`` from a central difference of ``theta_d'`` along the
+trajectory. Everything that depends only on time is computed once, for the
+whole trajectory, when the controller is built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ParameterError
+from .robot import ElasticRobot
+from .sensors import Measurement
+
+__all__ = ["ControlGains", "MotorPDController", "FEEDFORWARD_MODES"]
+
+FEEDFORWARD_MODES = ("gravity", "full")
+
+
+@dataclass(frozen=True)
+class ControlGains:
+    """Gains of eq. 22, scalars or one per joint.
+
+    Attributes:
+        kp: ``K_P`` [Nm/rad], > 0 (report: 150).
+        kd: ``K_D`` [Nms/rad], > 0 (report: 50).
+    """
+
+    kp: Any = 150.0
+    kd: Any = 50.0
+
+    def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        out = []
+        for name in ("kp", "kd"):
+            value = getattr(self, name)
+            arr = np.atleast_1d(np.asarray(value, dtype=float))
+            if arr.size == 1:
+                arr = np.full(n, arr[0])
+            if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+                raise ParameterError(name, value, f"must be > 0, a scalar or {n} values")
+            out.append(arr)
+        return out[0], out[1]
+
+
+class MotorPDController:
+    """The motor PD law of eq. 22 on a desired joint trajectory sampled at the control rate.
+
+    Args:
+        robot: the controller's model of the robot (gravity, B, K_J).
+        trajectory: desired joint trajectory with arrays ``t`` (uniform grid [s]),
+            ``q``, ``dq``, ``ddq`` (and ``d3q`` for ``feedforward="full"``), and a
+            ``sample(times)`` method (see :mod:`elasticjoint.trajectory`).
+        gains: :class:`ControlGains`.
+        feedforward: ``"gravity"`` (eq. 22, the report's law) or ``"full"``.
+
+    Calling the controller with ``(t, measurement)`` looks the desired values
+    up at the grid index of ``t``; ``t`` must lie on the grid.
+    """
+
+    def __init__(
+        self,
+        robot: ElasticRobot,
+        trajectory: Any,
+        gains: ControlGains | None = None,
+        feedforward: str = "gravity",
+    ) -> None:
+        if feedforward not in FEEDFORWARD_MODES:
+            raise ParameterError("feedforward", feedforward, f"must be one of {FEEDFORWARD_MODES}")
+        self.robot = robot
+        self.gains = gains or ControlGains()
+        self.kp, self.kd = self.gains.arrays(robot.n)
+        self.feedforward = feedforward
+        t = np.asarray(trajectory.t, dtype=float)
+        if t.ndim != 1 or t.size < 2:
+            raise ParameterError("trajectory.t", t, "must be a 1-D grid of at least two times")
+        qd = np.asarray(trajectory.q, dtype=float)
+        if qd.shape != (t.size, robot.n):
+            raise ParameterError("trajectory.q", qd.shape, f"must have shape ({t.size}, {robot.n})")
+        self.t0 = float(t[0])
+        self.period = float(t[1] - t[0])
+        self.t_end = float(t[-1])
+        model, data = robot.model, robot.model.createData()
+        inv_k = 1.0 / robot.joint_stiffness
+        if feedforward == "gravity":
+            tau_jd = np.array([pin.computeGeneralizedGravity(model, data, q) for q in qd])
+            self.theta_d = qd + tau_jd * inv_k
+            self.dtheta_d = np.zeros_like(qd)
+            self.tau_d = tau_jd
+        else:
+            if getattr(trajectory, "d3q", None) is None:
+                raise ParameterError("trajectory", "order < 3", "feedforward='full' needs d3q")
+            tau_jd, dtau_jd = _link_torque_and_rate(robot, trajectory)
+            self.theta_d = qd + tau_jd * inv_k
+            self.dtheta_d = np.asarray(trajectory.dq) + dtau_jd * inv_k
+            delta = 1e-5 * self.period if self.period > 0 else 1e-6
+            plus = trajectory.sample(np.clip(t + delta, t[0], None))
+            minus = trajectory.sample(np.clip(t - delta, t[0], None))
+            _, dtau_p = _link_torque_and_rate(robot, plus)
+            _, dtau_m = _link_torque_and_rate(robot, minus)
+            dt = np.asarray(plus.t) - np.asarray(minus.t)
+            ddtheta = np.asarray(trajectory.ddq) + (dtau_p - dtau_m) / dt[:, None] * inv_k
+            self.tau_d = robot.motor_inertia * ddtheta + tau_jd
+        for arr in (self.theta_d, self.dtheta_d, self.tau_d):
+            arr.setflags(write=False)
+
+    def index(self, t: float) -> int:
+        """Grid index of time ``t``; ParameterError if ``t`` is off the grid."""
+        k = int(round((t - self.t0) / self.period))
+        if k < 0 or k >= self.theta_d.shape[0] or abs(self.t0 + k * self.period - t) > 1e-9:
+            raise ParameterError(
+                "t", t, f"is not a control instant of the trajectory ({self.t0:g}..{self.t_end:g} s "
+                f"every {self.period:g} s)"
+            )
+        return k
+
+    def __call__(self, t: float, measurement: Measurement) -> np.ndarray:
+        """Motor torque ``tau_m`` [Nm] for the measurement at time ``t`` (eq. 22)."""
+        k = self.index(t)
+        return (
+            self.tau_d[k]
+            + self.kp * (self.theta_d[k] - measurement.theta)
+            + self.kd * (self.dtheta_d[k] - measurement.dtheta)
+        )
+
+
+def _link_torque_and_rate(robot: ElasticRobot, traj: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``tau_Jd = RNEA(q, dq, ddq)`` and its time derivative along the trajectory."""
+    model, data = robot.model, robot.model.createData()
+    q, dq, ddq, d3q = (np.asarray(a, dtype=float) for a in (traj.q, traj.dq, traj.ddq, traj.d3q))
+    tau = np.empty_like(q)
+    rate = np.empty_like(q)
+    for i in range(q.shape[0]):
+        dtau_dq, dtau_dv, M = pin.computeRNEADerivatives(model, data, q[i], dq[i], ddq[i])
+        tau[i] = data.tau
+        M = np.triu(M) + np.triu(M, 1).T
+        rate[i] = dtau_dq @ dq[i] + dtau_dv @ ddq[i] + M @ d3q[i]
+    return tau, rate
