@@ -1,0 +1,189 @@
+"""The command line: ``elasticjoint reproduce | document | replay | list``.
+
+``elasticjoint reproduce`` runs the report's cases and writes, into ``--out``:
+one PNG per figure of the report, one CSV log per run (one row per monitor
+sample), and ``summary.json``; ``elasticjoint document`` turns a summary into
+``docs/REPRODUCTION.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .errors import ElasticJointError
+
+__all__ = ["main", "build_parser", "reproduce"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="elasticjoint",
+        description="Elastic-joint robot simulation and collision detection from proprioceptive signals.",
+    )
+    parser.add_argument("--version", action="version", version=f"elasticjoint {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    rep = sub.add_parser("reproduce", help="run the report's experiments, write figures, logs and summary.json")
+    rep.add_argument(
+        "--case",
+        action="append",
+        metavar="NAME",
+        help="case to run (repeatable): ideal, encoder-noise, torque-noise, no-friction-model, "
+        "friction-sweep (or one of friction-sweep-0.8/2/5/10), all (default)",
+    )
+    rep.add_argument("--out", type=Path, default=Path("out"), help="output directory (default: out)")
+    rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    rep.add_argument("--npz", action="store_true", help="also write each log as NPZ")
+    rep.add_argument("--doc", type=Path, metavar="PATH", help="also write the reproduction document there")
+    rep.add_argument("--view", action="store_true", help="animate each run in a live Meshcat viewer")
+    rep.add_argument("--speed", type=float, default=1.0, help="live view playback speed (default 1.0)")
+    rep.add_argument("--quiet", action="store_true", help="no progress bars")
+
+    doc = sub.add_parser("document", help="write docs/REPRODUCTION.md from a summary.json")
+    doc.add_argument("summary", type=Path, help="summary.json written by 'elasticjoint reproduce'")
+    doc.add_argument("--output", "-o", type=Path, default=Path("docs/REPRODUCTION.md"))
+
+    rpl = sub.add_parser("replay", help="write a self-contained HTML replay of a run log")
+    rpl.add_argument("log", type=Path, help="a CSV or NPZ log written by 'elasticjoint reproduce'")
+    rpl.add_argument("--html", type=Path, required=True, help="the HTML file to write")
+    rpl.add_argument("--robot", default="elbow3r", help="robot name (default: elbow3r)")
+    rpl.add_argument("--fps", type=float, default=30.0, help="animation frame rate (default 30)")
+    rpl.add_argument("--threshold", type=float, default=None, help="detector threshold (default: from the log)")
+
+    sub.add_parser("list", help="list the cases and the robots available")
+    return parser
+
+
+def reproduce(
+    cases: Sequence[str] | None,
+    out: Path,
+    *,
+    figures: bool = True,
+    npz: bool = False,
+    doc: Path | None = None,
+    progress: bool = True,
+    view: bool = False,
+    speed: float = 1.0,
+) -> dict[str, Any]:
+    """Run cases, write logs, figures and summary.json into ``out``; return the summary."""
+    from .scenarios import PHASES, expand_cases, run_scenario
+
+    names = expand_cases(cases or ["all"])
+    out.mkdir(parents=True, exist_ok=True)
+    runs = {}
+    started = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(names, desc="cases", unit="case")
+    for name in names if bar is None else bar:
+        if bar is not None:
+            bar.set_postfix_str(name)
+        run = run_scenario(name, progress=progress)
+        runs[name] = run
+        run.result.to_csv(out / f"{name}.csv")
+        if npz:
+            run.result.to_npz(out / f"{name}.npz")
+        if view:
+            from .viz import play
+
+            play(run, speed=speed)
+    written: list[str] = []
+    if figures:
+        from .plotting import write_figures
+
+        written = [p.name for p in write_figures(runs, out)]
+    summary = {
+        "generated_by": f"elasticjoint {__version__}: elasticjoint reproduce",
+        "cases_run": names,
+        "wall_time_total": time.perf_counter() - started,
+        "phases": [
+            {"letter": p.letter, "start": p.start, "end": p.end, "contact": p.contact, "named_by": p.named_by}
+            for p in PHASES
+        ],
+        "phase_labels_note": "A-G are the report's phase letters (section 5.1); the report leaves 23-26 s and "
+        "29-30 s unnamed: this project calls them FG and H.",
+        "figures": written,
+        "cases": {name: run.summary() for name, run in runs.items()},
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    if doc is not None:
+        from .reproduction import write_reproduction
+
+        write_reproduction(summary, doc)
+    return summary
+
+
+def _json_default(x: Any) -> Any:
+    import numpy as np
+
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return str(x)
+
+
+def _cmd_list() -> None:
+    from .catalog import available_robots
+    from .scenarios import CASE_GROUPS, SCENARIOS
+
+    print("cases:")
+    for name, s in SCENARIOS.items():
+        figs = ", ".join(str(f) for f in s.figures)
+        print(f"  {name:<22} section {s.section:<6} figures {figs:<8} {s.title}")
+    for name, members in CASE_GROUPS.items():
+        print(f"  {name:<22} = {', '.join(members)}")
+    print("robots:", ", ".join(available_robots()))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``elasticjoint`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "reproduce":
+            summary = reproduce(
+                args.case,
+                args.out,
+                figures=not args.no_figures,
+                npz=args.npz,
+                doc=args.doc,
+                progress=not args.quiet,
+                view=args.view,
+                speed=args.speed,
+            )
+            for name, case in summary["cases"].items():
+                print(
+                    f"{name:<22} contacts detected {case['contacts_detected_count']:<5} "
+                    f"false positives {case['false_positive_time']:.3f} s   wall {case['wall_time']:.2f} s"
+                )
+            print(f"wrote {args.out / 'summary.json'}")
+        elif args.command == "document":
+            from .reproduction import write_reproduction
+
+            summary = json.loads(args.summary.read_text())
+            write_reproduction(summary, args.output)
+            print(f"wrote {args.output}")
+        elif args.command == "replay":
+            from .viz import replay_command
+
+            path = replay_command(args.log, args.html, robot=args.robot, fps=args.fps, threshold=args.threshold)
+            print(f"wrote {path}")
+        elif args.command == "list":
+            _cmd_list()
+    except ElasticJointError as exc:
+        print(f"elasticjoint: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
