@@ -22,7 +22,10 @@ __all__ = ["FrictionModel", "NoFriction", "ViscousFriction", "CoulombViscousFric
 
 def _nonnegative_vector(name: str, value: object, n: int | None = None) -> np.ndarray:
     """Return ``value`` as a read-only float vector whose entries are finite and >= 0."""
-    arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(name, value, "must be a number or a sequence of numbers") from exc
     if arr.ndim != 1:
         raise ParameterError(name, value, "must be a scalar or a 1-D sequence")
     if not np.all(np.isfinite(arr)):
