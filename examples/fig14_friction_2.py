@@ -1,0 +1,14 @@
+"""Figure 14 of the report: viscous friction D_v = 2 Nms/rad, forces and energy residual."""
+
+from pathlib import Path
+
+from elasticjoint.plotting import plot_overview
+from elasticjoint.scenarios import run_scenario
+
+if __name__ == "__main__":
+    out = Path(__file__).parent / "output"
+    out.mkdir(exist_ok=True)
+    fig = plot_overview(run_scenario("friction-sweep-2", progress=True))
+    path = out / "fig14_friction_2.png"
+    fig.savefig(path, dpi=110)
+    print(path)
