@@ -72,11 +72,14 @@ def find_events(t: np.ndarray, values: np.ndarray, threshold: float, signal: str
     ends = list(np.flatnonzero(edges == -1) + 1)
     if above[0]:
         starts.insert(0, 0)
-    if above[-1]:
+    still_open = bool(above[-1])
+    if still_open:
         ends.append(len(v) - 1)
     events = []
-    for i0, i1 in zip(starts, ends):
-        seg = slice(i0, max(i1, i0 + 1))
+    for k, (i0, i1) in enumerate(zip(starts, ends, strict=True)):
+        # i1 is the first sample back below, or the last sample of an event still open
+        last = i1 + 1 if (still_open and k == len(starts) - 1) else i1
+        seg = slice(i0, max(last, i0 + 1))
         j = i0 + int(np.argmax(np.abs(v[seg])))
         events.append(Event(signal, float(t[i0]), float(t[i1]), float(v[j]), float(t[j]), eps))
     return events
