@@ -2,6 +2,29 @@
 
 from .detector import Event, ThresholdDetector, find_events
 from .energy import ELASTIC_SOURCES, FRICTION_SIGNS, EnergyResidual
+from .momentum import (
+    DEFAULT_MOMENTUM_GAIN,
+    MOMENTUM_VARIANTS,
+    MomentumResidual,
+    isolate,
+    isolate_series,
+    signal_names,
+)
+from .rules import (
+    AllOf,
+    AnyOf,
+    Rule,
+    RuleDetector,
+    RuleEvent,
+    RuleResult,
+    Threshold,
+    all_of,
+    any_of,
+    detect,
+    energy_rule,
+    expand_signals,
+    momentum_rule,
+)
 
 __all__ = [
     "EnergyResidual",
@@ -10,4 +33,23 @@ __all__ = [
     "Event",
     "ThresholdDetector",
     "find_events",
+    "MomentumResidual",
+    "MOMENTUM_VARIANTS",
+    "DEFAULT_MOMENTUM_GAIN",
+    "signal_names",
+    "isolate",
+    "isolate_series",
+    "Rule",
+    "Threshold",
+    "AnyOf",
+    "AllOf",
+    "any_of",
+    "all_of",
+    "energy_rule",
+    "momentum_rule",
+    "RuleEvent",
+    "RuleResult",
+    "RuleDetector",
+    "detect",
+    "expand_signals",
 ]
