@@ -16,6 +16,13 @@ Two sources of files:
   conda or robotpkg install under ``<prefix>/share/example-robot-data`` is
   found as well). Their sidecars are bundled in ``robots/``.
 
+Any other arm loads from its files: ``load_robot("my_arm.toml")`` (a sidecar
+naming its URDF), ``load_robot("my_arm.urdf")`` (with ``my_arm.toml`` beside
+it) or :meth:`ElasticRobot.from_urdf(path, sidecar=..., package_dirs=...)
+<elasticjoint.robot.ElasticRobot.from_urdf>`. For instance the Kinova Jaco 2 of
+example-robot-data (``kinova_description/robots/kinova.urdf``, three URDF
+``continuous`` joints) with ``continuous_joints="revolute"``.
+
 The URDFs of example-robot-data name meshes as
 ``package://example-robot-data/robots/<pkg>_description/meshes/...``. Pinocchio
 resolves ``package://X/rest`` by trying ``<dir>/X/rest`` for each ``dir`` in
@@ -29,7 +36,6 @@ too. :meth:`RobotDescription.filename_handler` gives the same resolution to
 from __future__ import annotations
 
 import importlib.metadata
-import importlib.resources
 import os
 import sys
 from collections.abc import Callable, Iterable, Mapping
@@ -175,17 +181,23 @@ def available_robots() -> tuple[str, ...]:
 def robots_directory() -> Path:
     """The directory of the bundled robot files (URDF and TOML sidecars).
 
-    It is the package ``elasticjoint.robots`` when installed, else the
-    ``robots/`` directory of a source checkout.
+    It is the package ``elasticjoint.robots`` when installed (``robots/``
+    inside the installed package), else the ``robots/`` directory of a source
+    checkout (an editable install).
     """
-    try:
-        traversable = importlib.resources.files("elasticjoint.robots")
-        path = Path(str(traversable))
-        if path.is_dir():
-            return path
-    except (ModuleNotFoundError, TypeError, ValueError):
+    here = Path(__file__).resolve().parent
+    candidates = [here / "robots"]
+    try:  # a namespace package: its __path__ lists its directories
+        import elasticjoint.robots as bundled
+
+        candidates += [Path(p) for p in getattr(bundled, "__path__", ())]
+    except ImportError:
         pass
-    return Path(__file__).resolve().parent.parent / "robots"
+    candidates.append(here.parent / "robots")
+    for path in candidates:
+        if (path / "elbow3r.urdf").is_file():
+            return path
+    return candidates[-1]
 
 
 @lru_cache(maxsize=1)

@@ -13,6 +13,7 @@ motor inertia ``B``, stiffness ``K_J``, damping ``D_J`` and friction.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +28,19 @@ from .friction import FrictionModel, NoFriction, ViscousFriction
 __all__ = ["ElasticRobot", "State", "PowerTerms", "load_robot"]
 
 ArrayLike = Any
+
+
+class _Unset:
+    """Marks a :meth:`ElasticRobot.from_urdf` argument that was not given."""
+
+    def __repr__(self) -> str:
+        return "<from the sidecar, else the default>"
+
+
+_UNSET: Any = _Unset()
+
+#: What :meth:`ElasticRobot.from_urdf` does with URDF ``continuous`` joints.
+CONTINUOUS_JOINT_MODES = ("error", "revolute")
 
 #: Pinocchio joint types the elastic model supports: one position, one velocity.
 _SUPPORTED_JOINT_PREFIXES = ("JointModelR", "JointModelP")
@@ -127,6 +141,7 @@ class ElasticRobot:
         locked_joints: joints of the URDF fixed at a position (name -> position).
         urdf_path: the file the model was read from, if any.
         package_dirs: directories used to resolve ``package://`` meshes.
+        sidecar_path: the TOML file the elastic parameters were read from, if any.
     """
 
     def __init__(
@@ -143,6 +158,7 @@ class ElasticRobot:
         locked_joints: Mapping[str, float] | None = None,
         urdf_path: Path | None = None,
         package_dirs: Sequence[str] = (),
+        sidecar_path: Path | None = None,
     ) -> None:
         _check_joint_types(model, urdf_path)
         n = model.nv
@@ -163,6 +179,7 @@ class ElasticRobot:
         self.locked_joints = dict(locked_joints or {})
         self.urdf_path = urdf_path
         self.package_dirs = tuple(str(p) for p in package_dirs)
+        self.sidecar_path = None if sidecar_path is None else Path(sidecar_path)
         self._inv_stiffness = _readonly(1.0 / self.joint_stiffness)
 
     # ------------------------------------------------------------------ build
@@ -171,52 +188,140 @@ class ElasticRobot:
         cls,
         path: str | Path,
         *,
-        motor_inertia: ArrayLike,
-        joint_stiffness: ArrayLike,
-        joint_damping: ArrayLike = 0.0,
-        motor_friction: FrictionModel | float | None = None,
+        motor_inertia: ArrayLike = _UNSET,
+        joint_stiffness: ArrayLike = _UNSET,
+        joint_damping: ArrayLike = _UNSET,
+        motor_friction: FrictionModel | float | None = _UNSET,
         link_friction: FrictionModel | float | None = None,
-        gravity: ArrayLike = (0.0, 0.0, -9.81),
+        gravity: ArrayLike = _UNSET,
         locked_joints: Mapping[str, float] | None = None,
         tip_frame: str | None = None,
         package_dirs: Sequence[str | Path] = (),
         name: str | None = None,
+        sidecar: str | Path | Any = None,
+        continuous_joints: str = "error",
     ) -> ElasticRobot:
         """Build an elastic-joint robot from a URDF file.
 
+        The motor-side parameters come from the arguments, or from a sidecar
+        TOML file read by joint name (:mod:`elasticjoint.sidecar`); an argument
+        given explicitly wins over the sidecar. Without a ``sidecar`` argument
+        and without ``motor_inertia`` or ``joint_stiffness``, the file
+        ``<urdf stem>.toml`` beside the URDF is used if it exists::
+
+            ElasticRobot.from_urdf("arm.urdf", motor_inertia=0.3, joint_stiffness=1e4)
+            ElasticRobot.from_urdf("arm.urdf", sidecar="arm_params.toml")
+            ElasticRobot.from_urdf("arm.urdf")                # reads arm.toml beside it
+
         Args:
             path: the URDF file.
-            motor_inertia: ``B`` [kg m^2], scalar (every joint) or one per joint, > 0.
-            joint_stiffness: ``K_J`` [Nm/rad], scalar or per joint, > 0.
+            motor_inertia: ``B`` [kg m^2], scalar (every joint) or one per joint
+                in model order (:attr:`joint_names`), > 0. Default: the sidecar's.
+            joint_stiffness: ``K_J`` [Nm/rad], scalar or per joint, > 0. Default:
+                the sidecar's.
             joint_damping: ``D_J`` [Nms/rad], scalar or per joint, >= 0.
+                Default: the sidecar's, else 0.
             motor_friction: a :class:`~elasticjoint.friction.FrictionModel`, or a
-                number ``D_v`` [Nms/rad] for viscous friction, or None (no friction).
-            link_friction: the same, on the link side.
-            gravity: gravity acceleration in the world frame [m/s^2].
-            locked_joints: URDF joints to fix (name -> position [rad]), e.g. a
+                number ``D_v`` [Nms/rad] for viscous friction, or None (no
+                friction). Default: the sidecar's ``viscous``/``coulomb``, else none.
+            link_friction: the same, on the link side (default: none).
+            gravity: gravity acceleration in the world frame [m/s^2]. Default:
+                the sidecar's, else (0, 0, -9.81).
+            locked_joints: URDF joints to fix (name -> position [rad or m]), e.g. a
                 gripper's fingers; they are removed with Pinocchio's reduced model.
-            tip_frame: the default tool-tip frame (default: the last frame).
-            package_dirs: directories that hold the ``package://`` meshes.
+                Added to the sidecar's ``[robot.locked]`` (and overriding it).
+            tip_frame: the default tool-tip frame (default: the sidecar's, else
+                the last frame of the model).
+            package_dirs: directories that hold the ``package://`` meshes (for
+                the visualisation; the dynamics need no mesh).
             name: the robot's name (default: the URDF's).
+            sidecar: a sidecar TOML file (or a loaded
+                :class:`~elasticjoint.sidecar.Sidecar`); its ``[robot] urdf``
+                key is not used here, ``path`` is the URDF. ``False``: never look
+                for one.
+            continuous_joints: ``"error"`` (default): a URDF ``continuous`` joint
+                (Pinocchio's unbounded revolute joint, with two position
+                coordinates cos/sin) is refused with a ModelError; ``"revolute"``:
+                it is read as a revolute joint with unbounded angle (one
+                coordinate, the angle itself), which is what the elastic model
+                needs (e.g. the Kinova Jaco of example-robot-data).
 
         Raises:
-            ModelError: the file does not exist, is not a valid URDF, or has a
-                joint type the elastic model does not support.
-            ParameterError: a parameter has a wrong shape or sign.
+            ModelError: the file does not exist, is not a valid URDF, has a
+                joint type the elastic model does not support, or the sidecar
+                does not match the URDF (a joint it names is not in the model,
+                or a model joint has no parameters).
+            ParameterError: a parameter has a wrong shape or sign, or neither
+                the arguments nor a sidecar give ``motor_inertia`` and
+                ``joint_stiffness``.
         """
+        from .sidecar import Sidecar, load_sidecar
+
         path = Path(path)
         if not path.is_file():
             raise ModelError(f"URDF file not found: {str(path)!r}", path)
+        if continuous_joints not in CONTINUOUS_JOINT_MODES:
+            raise ParameterError(
+                "continuous_joints", continuous_joints, f"must be one of {CONTINUOUS_JOINT_MODES}"
+            )
+
+        # ---- the sidecar: given, or <stem>.toml beside the URDF if parameters are missing
+        side: Sidecar | None = None
+        if isinstance(sidecar, Sidecar):
+            side = sidecar
+        elif sidecar is not None and sidecar is not False:
+            side = load_sidecar(sidecar)
+        elif sidecar is None and (motor_inertia is _UNSET or joint_stiffness is _UNSET):
+            beside = path.with_suffix(".toml")
+            if beside.is_file():
+                side = load_sidecar(beside)
+        if side is None and (motor_inertia is _UNSET or joint_stiffness is _UNSET):
+            missing = [k for k, v in (("motor_inertia", motor_inertia), ("joint_stiffness", joint_stiffness)) if v is _UNSET]
+            raise ParameterError(
+                missing[0],
+                None,
+                f"not given: pass {' and '.join(missing)} (scalars or one per joint), or a sidecar TOML "
+                f"(sidecar='params.toml'; none found at {str(path.with_suffix('.toml'))!r})",
+            )
+
+        # ---- the rigid-body model
         try:
-            full = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
+            if continuous_joints == "revolute":
+                full = pin.buildModelFromXML(_continuous_as_revolute(path))
+            else:
+                full = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError, ET.ParseError) as exc:
             raise ModelError(f"cannot read URDF {str(path)!r}: {exc}", path) from exc
+        if gravity is _UNSET:
+            gravity = side.gravity if side is not None else (0.0, 0.0, -9.81)
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ParameterError("gravity", gravity, "must be 3 finite numbers [m/s^2]")
-        locked = dict(locked_joints or {})
+        locked = {**(dict(side.locked) if side is not None else {}), **dict(locked_joints or {})}
         model = _reduce(full, locked, path) if locked else full
         model.gravity = pin.Motion(g, np.zeros(3))
+
+        # ---- the motor layer: arguments first, then the sidecar by joint name
+        if side is not None:
+            _check_joint_types(model, path)  # before the sidecar's joint-name check
+            try:
+                arrays = side.arrays(tuple(model.names[1:]))
+            except ModelError as exc:
+                raise ModelError(f"{exc}; URDF {str(path)!r}", side.path) from exc
+            if motor_inertia is _UNSET:
+                motor_inertia = arrays["motor_inertia"]
+            if joint_stiffness is _UNSET:
+                joint_stiffness = arrays["stiffness"]
+            if joint_damping is _UNSET:
+                joint_damping = arrays["damping"]
+            if motor_friction is _UNSET:
+                motor_friction = _sidecar_friction(arrays)
+            if tip_frame is None:
+                tip_frame = side.tip_frame
+        if joint_damping is _UNSET:
+            joint_damping = 0.0
+        if motor_friction is _UNSET:
+            motor_friction = None
         return cls(
             model,
             motor_inertia=motor_inertia,
@@ -229,6 +334,7 @@ class ElasticRobot:
             locked_joints=locked,
             urdf_path=path,
             package_dirs=tuple(str(p) for p in package_dirs),
+            sidecar_path=side.path if side is not None else None,
         )
 
     def with_parameters(self, **changes: Any) -> ElasticRobot:
@@ -264,6 +370,7 @@ class ElasticRobot:
             locked_joints=self.locked_joints,
             urdf_path=self.urdf_path,
             package_dirs=self.package_dirs,
+            sidecar_path=self.sidecar_path,
             **kwargs,
         )
 
@@ -426,23 +533,26 @@ class ElasticRobot:
 
     def __str__(self) -> str:
         g = self.gravity_vector
+        w = max([12, *(len(j) for j in self.joint_names)])
         lines = [
             f"ElasticRobot {self.name!r}: {self.n} elastic joints, tip frame {self.tip_frame!r}",
             f"  gravity [m/s^2]: ({g[0]:g}, {g[1]:g}, {g[2]:g})",
             f"  motor friction: {self.motor_friction!r}",
             f"  link friction:  {self.link_friction!r}",
-            "  joint        B [kg m^2]   K_J [Nm/rad]   D_J [Nms/rad]",
+            f"  {'joint':<{w}} B [kg m^2]   K_J [Nm/rad]   D_J [Nms/rad]",
         ]
         for i, jn in enumerate(self.joint_names):
             lines.append(
-                f"  {jn:<12} {self.motor_inertia[i]:<12.6g} {self.joint_stiffness[i]:<14.6g} "
+                f"  {jn:<{w}} {self.motor_inertia[i]:<12.6g} {self.joint_stiffness[i]:<14.6g} "
                 f"{self.joint_damping[i]:<.6g}"
             )
         if self.locked_joints:
             locked = ", ".join(f"{k} = {v:g}" for k, v in self.locked_joints.items())
-            lines.append(f"  locked joints: {locked}")
+            lines.append(f"  locked joints (fixed, not in the model): {locked}")
         if self.urdf_path is not None:
             lines.append(f"  urdf: {self.urdf_path}")
+        if self.sidecar_path is not None:
+            lines.append(f"  elastic parameters: {self.sidecar_path}")
         return "\n".join(lines)
 
 
@@ -467,9 +577,16 @@ def _check_joint_types(model: pin.Model, source: Any) -> None:
     for jid in range(1, model.njoints):
         short = model.joints[jid].shortname()
         name = model.names[jid]
-        if short.startswith(_UNSUPPORTED_JOINT_PREFIXES) or not short.startswith(
-            _SUPPORTED_JOINT_PREFIXES
-        ):
+        if short.startswith(_UNSUPPORTED_JOINT_PREFIXES):
+            raise ModelError(
+                f"joint {name!r} has type {short} (a URDF 'continuous' joint: Pinocchio gives it two "
+                "position coordinates, cos and sin), which the elastic-joint model does not support: it "
+                "needs one position and one velocity per joint. Pass continuous_joints='revolute' to "
+                "ElasticRobot.from_urdf to read it as a revolute joint with unbounded angle, or lock it "
+                "(locked_joints={...}), or change the URDF",
+                source,
+            )
+        if not short.startswith(_SUPPORTED_JOINT_PREFIXES):
             raise ModelError(
                 f"joint {name!r} has type {short}, which the elastic-joint model does not support "
                 "(only revolute and prismatic joints with one position and one velocity; "
@@ -477,6 +594,24 @@ def _check_joint_types(model: pin.Model, source: Any) -> None:
                 "the URDF)",
                 source,
             )
+
+
+def _continuous_as_revolute(path: Path) -> str:
+    """The URDF text with every ``continuous`` joint turned into a revolute joint
+    whose limits are wide open (+-1e4 rad; Pinocchio does not enforce them)."""
+    tree = ET.parse(path)
+    for joint in tree.getroot().iter("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit")
+        limit.set("lower", "-1e4")
+        limit.set("upper", "1e4")
+        limit.set("effort", limit.get("effort", "0"))
+        limit.set("velocity", limit.get("velocity", "0"))
+    return ET.tostring(tree.getroot(), encoding="unicode")
 
 
 def _reduce(model: pin.Model, locked: Mapping[str, float], source: Any) -> pin.Model:
@@ -496,50 +631,77 @@ def _reduce(model: pin.Model, locked: Mapping[str, float], source: Any) -> pin.M
     return pin.buildReducedModel(model, ids, q_ref)
 
 
-def load_robot(name: str, **overrides: Any) -> ElasticRobot:
-    """Load a robot by name with its bundled elastic parameters.
+def load_robot(name: str | Path, **overrides: Any) -> ElasticRobot:
+    """Load a robot by catalogue name, or from a sidecar TOML or URDF file.
 
-    ``"elbow3r"`` is the report's 3R elbow (B = diag(0.45, 0.3037, 0.1199)
-    kg m^2, K_J = 9000 Nm/rad, D_v = 0.8 Nms/rad, gravity 9.81 m/s^2 along -z);
-    the other names are arms shipped by example-robot-data (see
-    :func:`elasticjoint.catalog.available_robots`). Keyword arguments override
-    the sidecar's values, with the names of :meth:`ElasticRobot.from_urdf`.
+    * A name: ``"elbow3r"`` is the report's 3R elbow (B = diag(0.45, 0.3037,
+      0.1199) kg m^2, K_J = 9000 Nm/rad, D_v = 0.8 Nms/rad, gravity 9.81 m/s^2
+      along -z); ``"panda"``, ``"ur5"`` and ``"xarm7"`` are arms shipped by
+      example-robot-data with bundled sidecars (see
+      :func:`elasticjoint.catalog.available_robots`; the Panda's fingers are
+      locked closed).
+    * A path to a sidecar TOML (``*.toml``): its ``[robot] urdf`` (relative to
+      the TOML, absolute, or ``package://``, resolved through ``package_dirs``
+      and the example-robot-data directories) and its per-joint parameters.
+    * A path to a URDF (``*.urdf``): with the sidecar ``<stem>.toml`` beside
+      it, or the parameters given as keyword arguments.
+
+    Keyword arguments override the sidecar's values, with the names of
+    :meth:`ElasticRobot.from_urdf`, e.g. ``load_robot("panda",
+    motor_friction=None, joint_damping=0.0)``.
 
     Raises:
-        ModelError: the name is unknown (the message lists the available robots).
+        ModelError: the name is unknown and is not a file (the message lists the
+            available robots), or the files do not match (see ``from_urdf``).
     """
-    from .catalog import describe_robot
-    from .sidecar import load_sidecar
+    from .catalog import available_robots, describe_robot, example_robot_data_directory
 
+    as_path = Path(name).expanduser() if isinstance(name, (str, Path)) else None
+    is_file_like = as_path is not None and (
+        isinstance(name, Path) or as_path.suffix.lower() in (".toml", ".urdf") or as_path.is_file()
+    )
+    if is_file_like and (not isinstance(name, str) or name not in available_robots()):
+        assert as_path is not None
+        if not as_path.is_file():
+            raise ModelError(
+                f"robot file not found: {str(as_path)!r} (a robot is a catalogue name, one of "
+                f"{', '.join(available_robots())}, or a path to a sidecar .toml or a .urdf)",
+                str(as_path),
+            )
+        if as_path.suffix.lower() == ".toml":
+            from .sidecar import load_sidecar
+
+            side = load_sidecar(as_path)
+            dirs = [str(d) for d in overrides.pop("package_dirs", ())]
+            dirs.append(str(side.path.parent))
+            try:
+                erd = example_robot_data_directory()
+                dirs += [str(erd.parent.parent), str(erd)]
+            except ModelError:
+                pass
+            urdf = side.urdf_path(dirs)
+            kwargs: dict[str, Any] = {"package_dirs": tuple(dirs), "name": side.path.stem, "sidecar": side}
+            kwargs.update(overrides)
+            return ElasticRobot.from_urdf(urdf, **kwargs)
+        return ElasticRobot.from_urdf(as_path, **{"name": as_path.stem, **overrides})
+
+    if not isinstance(name, str) or name not in available_robots():
+        raise ModelError(
+            f"unknown robot {name!r}; available robots: {', '.join(available_robots())} "
+            "(or pass the path of a sidecar .toml or of a .urdf file)",
+            source=name,
+        )
     desc = describe_robot(name)
-    model_joints = _arm_joint_names(desc)
-    kwargs: dict[str, Any] = {
+    kwargs = {
         "tip_frame": desc.tip_frame,
         "locked_joints": dict(desc.locked_joints),
         "package_dirs": desc.package_dirs,
         "name": desc.name,
     }
     if desc.sidecar_path is not None:
-        side = load_sidecar(desc.sidecar_path)
-        arrays = side.arrays(model_joints)
-        kwargs.update(
-            motor_inertia=arrays["motor_inertia"],
-            joint_stiffness=arrays["stiffness"],
-            joint_damping=arrays["damping"],
-            motor_friction=_sidecar_friction(arrays),
-        )
-        if side.gravity is not None:
-            kwargs["gravity"] = side.gravity
-        if side.tip_frame:
-            kwargs["tip_frame"] = side.tip_frame
-        if side.locked:
-            kwargs["locked_joints"] = {**kwargs["locked_joints"], **dict(side.locked)}
+        kwargs["sidecar"] = desc.sidecar_path
     kwargs.update(overrides)
     return ElasticRobot.from_urdf(desc.urdf_path, **kwargs)
-
-
-def _arm_joint_names(desc: Any) -> tuple[str, ...]:
-    return tuple(desc.arm_joints)
 
 
 def _sidecar_friction(arrays: Mapping[str, np.ndarray]) -> FrictionModel:

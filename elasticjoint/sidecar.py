@@ -29,6 +29,20 @@ default to 0 and ``coulomb_velocity`` to :data:`DEFAULT_COULOMB_VELOCITY`.
 A model joint with no ``[joints.<name>]`` table takes ``[defaults]`` whole,
 which must then give at least ``motor_inertia`` and ``stiffness``.
 
+Using it (joints are matched by name, so the file's order does not matter;
+every active joint of the model needs parameters, from its table or from
+``[defaults]``, and every table must name a joint of the model)::
+
+    import elasticjoint as ej
+    robot = ej.load_robot("my_arm.toml")                          # its [robot] urdf
+    robot = ej.ElasticRobot.from_urdf("my_arm.urdf", sidecar="my_arm_params.toml")
+    robot = ej.ElasticRobot.from_urdf("my_arm.urdf")              # my_arm.toml beside it
+    robot = ej.load_robot("my_arm.toml", joint_damping=0.0)      # an argument wins
+
+The bundled files ``robots/panda.toml``, ``ur5.toml``, ``xarm7.toml`` (and
+the report's ``elbow3r.toml``) are examples, each with the reasoning behind
+its numbers.
+
 Errors:
 
 * :class:`~elasticjoint.errors.ModelError` (``source`` = the file): the file
