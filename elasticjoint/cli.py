@@ -77,18 +77,22 @@ def reproduce(
 
     names = expand_cases(cases or ["all"])
     out.mkdir(parents=True, exist_ok=True)
-    runs = {}
     started = time.perf_counter()
+    if len(names) > 1:  # several cases: simulated together, in lockstep (elasticjoint.batch)
+        from .batch import run_scenarios_batch
+
+        runs = dict(zip(names, run_scenarios_batch(names, progress=progress), strict=True))
+    else:
+        runs = {name: run_scenario(name, progress=progress) for name in names}
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(names, desc="cases", unit="case")
+        bar = tqdm(names, desc="logs", unit="case")
     for name in names if bar is None else bar:
         if bar is not None:
             bar.set_postfix_str(name)
-        run = run_scenario(name, progress=progress)
-        runs[name] = run
+        run = runs[name]
         run.result.to_csv(out / f"{name}.csv")
         if npz:
             run.result.to_npz(out / f"{name}.npz")

@@ -1,6 +1,6 @@
-"""The plant integrator: fixed-step semi-implicit (symplectic) Euler.
+"""The plant integrators: fixed-step semi-implicit (symplectic) Euler, and Störmer-Verlet.
 
-One step of length ``h`` on the state ``(q, dq, theta, dtheta)``::
+One semi-implicit Euler step of length ``h`` on the state ``(q, dq, theta, dtheta)``::
 
     tau_J        = K_J (theta - q)                                    (eq. 1)
     q_ddot       = ABA(q, dq, tau_J + tau_ext [+ D_J (dtheta - dq) - tau_Fq(dq)])   (eq. 4)
@@ -12,20 +12,80 @@ One step of length ``h`` on the state ``(q, dq, theta, dtheta)``::
 
 Without dissipation this map is symplectic: the energy ``E_J`` (eq. 8) is not
 conserved exactly but oscillates within a band of width O(h) with no secular
-drift. The state is kept in one buffer ``[q, theta, dq, dtheta]`` so that the
-velocity and position updates are one vector operation each.
+drift.
+
+How a step is computed (the speed of every simulation rests on it): apart
+from Pinocchio's ABA, everything in a step is linear in the state, the link
+torque, ``q_ddot``, the held motor torque and a nonlinear motor friction
+torque. So each integrator keeps a work vector ::
+
+    z = [q, theta, dq, dtheta | tau | q_ddot | tau_m | f]        (f only with nonlinear friction)
+
+where ``tau`` is the linear part of the link torque, ``K_J (theta - q) +
+D_J (dtheta - dq) - D_q dq``, and one matrix ``P``, built once, that maps it to
+the next state *and* its link torque::
+
+    [x', tau'] = P z,        x = [q, theta, dq, dtheta]
+
+A plant step is one ABA call written into the ``q_ddot`` slot and one
+matrix-vector product into a second work vector (the two alternate). The
+motor side reads the link torque from the ``tau`` slot (``-B^-1 tau``), never
+``K_J theta`` and ``K_J q`` apart, so no large terms cancel. The result equals
+the step written out operation by operation up to round-off (sums taken in
+another order: about 1e-16 relative per step).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
 from .errors import ParameterError
-from .friction import ViscousFriction
+from .friction import FrictionModel, NoFriction, ViscousFriction
 from .robot import ElasticRobot, State
 
-__all__ = ["SemiImplicitEuler"]
+__all__ = ["SemiImplicitEuler", "StormerVerlet", "INTEGRATORS", "make_integrator"]
+
+ExternalTorque = Callable[[float, np.ndarray], np.ndarray]
+
+
+def _split_friction(model: FrictionModel, n: int) -> tuple[np.ndarray, FrictionModel | None]:
+    """(viscous coefficient for the linear map, the model itself if it is not viscous, else None)."""
+    if isinstance(model, NoFriction) or model.is_zero:
+        return np.zeros(n), None
+    if type(model) is ViscousFriction:
+        return np.broadcast_to(model.coefficient, (n,)).astype(float), None
+    return np.zeros(n), model
+
+
+class _WorkVector:
+    """One work vector ``z`` and named views of its slots (see the module docstring).
+
+    Layout ``[q, theta, dq, dtheta | tau | (x_start) | q_ddot | tau_m | (f)]``:
+    ``x_start`` (a copy of the state at the start of the step) only for
+    :class:`StormerVerlet`, ``f`` only with a nonlinear motor friction model.
+    A step matrix writes the leading slots ``[x, tau(, x_start)]`` (``target``).
+    """
+
+    def __init__(self, n: int, nonlinear_motor_friction: bool, start_copy: bool = False) -> None:
+        self.n = n
+        self.i_tau = 4 * n
+        self.i_start = 5 * n if start_copy else None
+        self.i_ddq = (9 if start_copy else 5) * n
+        self.i_tau_m = self.i_ddq + n
+        self.i_f = self.i_tau_m + n if nonlinear_motor_friction else None
+        width = self.i_tau_m + (2 if nonlinear_motor_friction else 1) * n
+        self.z = z = np.zeros(width)
+        self.x = z[: 4 * n]
+        self.q, self.theta, self.dq, self.dtheta = z[:n], z[n : 2 * n], z[2 * n : 3 * n], z[3 * n : 4 * n]
+        self.tau = z[self.i_tau : self.i_tau + n]
+        self.ddq = z[self.i_ddq : self.i_ddq + n]
+        self.tau_m = z[self.i_tau_m : self.i_tau_m + n]
+        self.f = None if self.i_f is None else z[self.i_f : self.i_f + n]
+        self.state_and_torque = z[: 5 * n]
+        self.target = z[: self.i_ddq]
 
 
 class SemiImplicitEuler:
@@ -36,9 +96,15 @@ class SemiImplicitEuler:
         step: the plant step ``h`` [s], > 0.
 
     Attributes:
-        buffer: ``[q, theta, dq, dtheta]`` (4n,), updated in place by :meth:`step`.
+        buffer: ``[q, theta, dq, dtheta]`` (4n,), updated in place by :meth:`step`
+            and :meth:`advance`.
         q, theta, dq, dtheta: views into ``buffer``.
     """
+
+    #: Name for :func:`make_integrator` and ``simulate(integrator=...)``.
+    name = "euler"
+    #: Order of the global error.
+    order = 1
 
     def __init__(self, robot: ElasticRobot, step: float = 1e-4) -> None:
         h = float(step)
@@ -50,33 +116,61 @@ class SemiImplicitEuler:
         self.n = n
         self._model = robot.model
         self._data = robot.model.createData()
-        self.buffer = np.zeros(4 * n)
-        self._pos = self.buffer[: 2 * n]
-        self._vel = self.buffer[2 * n :]
-        self.q = self.buffer[:n]
-        self.theta = self.buffer[n : 2 * n]
-        self.dq = self.buffer[2 * n : 3 * n]
-        self.dtheta = self.buffer[3 * n :]
-        self._acc = np.zeros(2 * n)
-        self._ddq = self._acc[:n]
-        self._ddtheta = self._acc[n:]
-        self._tau_J = np.zeros(n)
-        self._dv = np.zeros(2 * n)
         K = robot.joint_stiffness
         # tau_J = K (theta - q) as one product with the position half of the buffer
         self._stiffness_map = np.hstack([-np.diag(K), np.diag(K)])
         self._inv_b = 1.0 / robot.motor_inertia
-        self._neg_inv_b = -self._inv_b
-        friction = robot.motor_friction
-        self._motor_friction = None if friction.is_zero else friction
-        # viscous friction is linear: fold D_v / B into one precomputed factor
-        self._viscous_over_b = (
-            friction.coefficient * self._inv_b
-            if isinstance(friction, ViscousFriction) and self._motor_friction is not None
-            else None
+        motor_viscous, self._motor_nonlinear = _split_friction(robot.motor_friction, n)
+        link_viscous, self._link_nonlinear = _split_friction(robot.link_friction, n)
+        self._work = [
+            _WorkVector(n, self._motor_nonlinear is not None, start_copy=self.order == 2) for _ in range(2)
+        ]
+        w = self._work[0]
+        self._width = w.z.size
+        damping = robot.joint_damping
+        # link torque, linear part: tau = L x
+        self._L = np.hstack([np.diag(-K), np.diag(K), np.diag(-(damping + link_viscous)), np.diag(damping)])
+        # motor acceleration: B theta_ddot = tau_m - K (theta - q) - D_J (dtheta - dq) - D_v dtheta - f
+        #                                  = tau_m - tau - D_q dq - D_v dtheta - f,   theta_ddot = A z
+        A = np.zeros((n, self._width))
+        Bi = np.diag(self._inv_b)
+        A[:, w.i_tau : w.i_tau + n] = -Bi
+        A[:, 2 * n : 3 * n] = -Bi * link_viscous
+        A[:, 3 * n : 4 * n] = -Bi * motor_viscous
+        A[:, w.i_tau_m : w.i_tau_m + n] = Bi
+        if w.i_f is not None:
+            A[:, w.i_f : w.i_f + n] = -Bi
+        self._motor_acceleration = A
+        self._build_step_matrices()
+        self.buffer = w.x
+        self._pos = self.buffer[: 2 * n]
+        self.q, self.theta, self.dq, self.dtheta = w.q, w.theta, w.dq, w.dtheta
+        self._tau_in = np.zeros(n)
+
+    def _select(self, offset: int) -> np.ndarray:
+        """The (n, width) matrix that picks the n entries of ``z`` from ``offset`` on."""
+        n = self.n
+        m = np.zeros((n, self._width))
+        m[:, offset : offset + n] = np.eye(n)
+        return m
+
+    def _with_torque_rows(self, X: np.ndarray) -> np.ndarray:
+        """``[X; L X]``: a map to the next state, extended with the next state's link torque."""
+        return np.ascontiguousarray(np.vstack([X, self._L @ X]))
+
+    def _build_step_matrices(self) -> None:
+        n, h, A = self.n, self.h, self._motor_acceleration
+        Q, T, V, W = (self._select(b * n) for b in range(4))
+        D = self._select(self._work[0].i_ddq)
+        X = np.vstack(
+            [
+                Q + h * V + h * h * D,  # q' = q + h dq'
+                T + h * W + h * h * A,  # theta' = theta + h dtheta'
+                V + h * D,  # dq' = dq + h q_ddot
+                W + h * A,  # dtheta' = dtheta + h theta_ddot
+            ]
         )
-        self._damping = None if np.all(robot.joint_damping == 0.0) else robot.joint_damping
-        self._link_friction = None if robot.link_friction.is_zero else robot.link_friction
+        self._P = self._with_torque_rows(X)
 
     # ---------------------------------------------------------------- state
     def set_state(self, state: State) -> None:
@@ -92,7 +186,7 @@ class SemiImplicitEuler:
 
     def joint_torque(self) -> np.ndarray:
         """``tau_J = K_J (theta - q)`` at the current state (new array) [Nm]."""
-        return self._stiffness_map @ self._pos
+        return self._stiffness_map.dot(self._pos)
 
     # ----------------------------------------------------------------- step
     def step(self, tau_m: np.ndarray, tau_ext: np.ndarray | None = None) -> None:
@@ -102,29 +196,189 @@ class SemiImplicitEuler:
             tau_m: motor torque over the step (n,).
             tau_ext: external joint torque over the step (n,), or None for zero.
         """
-        tau_J = self._tau_J
-        np.dot(self._stiffness_map, self._pos, out=tau_J)
-        if self._damping is None and self._link_friction is None:
-            tau_link = tau_J if tau_ext is None else tau_J + tau_ext
-            np.multiply(tau_J, self._neg_inv_b, out=self._ddtheta)
-            self._ddtheta += tau_m * self._inv_b
+        if tau_ext is None:
+            self.advance(tau_m, 1)
         else:
-            tau_link = tau_J.copy() if tau_ext is None else tau_J + tau_ext
-            motor = tau_m - tau_J
-            if self._damping is not None:
-                coupling = self._damping * (self.dtheta - self.dq)
-                tau_link += coupling
-                motor -= coupling
-            if self._link_friction is not None:
-                tau_link -= self._link_friction.torque(self.dq)
-            np.multiply(motor, self._inv_b, out=self._ddtheta)
-        if self._motor_friction is not None:
-            if self._viscous_over_b is not None:
-                self._ddtheta -= self._viscous_over_b * self.dtheta
-            else:
-                self._ddtheta -= self._motor_friction.torque(self.dtheta) * self._inv_b
-        self._ddq[:] = pin.aba(self._model, self._data, self.q, self.dq, tau_link)
-        np.multiply(self._acc, self.h, out=self._dv)
-        self._vel += self._dv
-        np.multiply(self._vel, self.h, out=self._dv)
-        self._pos += self._dv
+            self.advance(tau_m, 1, lambda t, q: tau_ext)
+
+    def _start(self, tau_m: np.ndarray) -> None:
+        """Hold ``tau_m`` in both work vectors; the link torque of the current state."""
+        w0, w1 = self._work
+        w0.tau_m[:] = tau_m
+        w1.tau_m[:] = tau_m
+        self._L.dot(w0.x, out=w0.tau)
+
+    def advance(
+        self,
+        tau_m: np.ndarray,
+        substeps: int,
+        external: ExternalTorque | None = None,
+        t0: float = 0.0,
+    ) -> None:
+        """Advance by ``substeps`` plant steps with ``tau_m`` [Nm] held constant (zero-order hold).
+
+        Args:
+            tau_m: motor torque over the steps (n,).
+            substeps: number of plant steps.
+            external: None, or ``external(t, q) -> tau_ext`` [Nm], evaluated before
+                step ``i`` at ``t = t0 + i * h`` with the link position of that step.
+            t0: time of the current state [s].
+        """
+        self._start(tau_m)
+        if self._motor_nonlinear is not None or self._link_nonlinear is not None:
+            self._advance_general(substeps, external, t0)
+        elif external is None:
+            self._advance_plain(substeps)
+        else:
+            self._advance_external(substeps, external, t0)
+
+    def _advance_plain(self, substeps: int) -> None:
+        """The common case: ABA into the work vector, one product into the other one."""
+        aba, model, data, P = pin.aba, self._model, self._data, self._P
+        w0, w1 = self._work
+        z0, q0, dq0, tau0, ddq0, out0 = w0.z, w0.q, w0.dq, w0.tau, w0.ddq, w0.target
+        z1, q1, dq1, tau1, ddq1, out1 = w1.z, w1.q, w1.dq, w1.tau, w1.ddq, w1.target
+        for _ in range(substeps >> 1):
+            ddq0[:] = aba(model, data, q0, dq0, tau0)
+            P.dot(z0, out=out1)
+            ddq1[:] = aba(model, data, q1, dq1, tau1)
+            P.dot(z1, out=out0)
+        if substeps & 1:
+            ddq0[:] = aba(model, data, q0, dq0, tau0)
+            P.dot(z0, out=out1)
+            out0[:] = out1
+
+    def _advance_external(self, substeps: int, external: ExternalTorque, t0: float) -> None:
+        """:meth:`_advance_plain` with an external torque added to the link torque of every step."""
+        aba, model, data, P, h, add = pin.aba, self._model, self._data, self._P, self.h, np.add
+        tau_in = self._tau_in
+        w0, w1 = self._work
+        z0, q0, dq0, tau0, ddq0, out0 = w0.z, w0.q, w0.dq, w0.tau, w0.ddq, w0.target
+        z1, q1, dq1, tau1, ddq1, out1 = w1.z, w1.q, w1.dq, w1.tau, w1.ddq, w1.target
+        for i in range(0, substeps - 1, 2):
+            add(tau0, external(t0 + i * h, q0), out=tau_in)
+            ddq0[:] = aba(model, data, q0, dq0, tau_in)
+            P.dot(z0, out=out1)
+            add(tau1, external(t0 + (i + 1) * h, q1), out=tau_in)
+            ddq1[:] = aba(model, data, q1, dq1, tau_in)
+            P.dot(z1, out=out0)
+        if substeps & 1:
+            add(tau0, external(t0 + (substeps - 1) * h, q0), out=tau_in)
+            ddq0[:] = aba(model, data, q0, dq0, tau_in)
+            P.dot(z0, out=out1)
+            out0[:] = out1
+
+    def _link_torque(self, w: _WorkVector, external: ExternalTorque | None, t: float) -> np.ndarray:
+        """The link torque ABA receives: the linear part, plus external, minus nonlinear link friction."""
+        if external is None and self._link_nonlinear is None:
+            return w.tau
+        tau_in = self._tau_in
+        if external is not None:
+            np.add(w.tau, external(t, w.q), out=tau_in)
+        else:
+            tau_in[:] = w.tau
+        if self._link_nonlinear is not None:
+            tau_in -= self._link_nonlinear.torque(w.dq)
+        return tau_in
+
+    def _advance_general(self, substeps: int, external: ExternalTorque | None, t0: float) -> None:
+        """Any friction model: the same step, with the nonlinear terms evaluated in Python."""
+        aba, model, data, P, h = pin.aba, self._model, self._data, self._P, self.h
+        motor_f = self._motor_nonlinear
+        work = self._work
+        for i in range(substeps):
+            w, other = work[i & 1], work[(i + 1) & 1]
+            link_torque = self._link_torque(w, external, t0 + i * h)
+            if motor_f is not None:
+                w.f[:] = motor_f.torque(w.dtheta)
+            w.ddq[:] = aba(model, data, w.q, w.dq, link_torque)
+            P.dot(w.z, out=other.target)
+        if substeps & 1:
+            work[0].target[:] = work[1].target
+
+
+class StormerVerlet(SemiImplicitEuler):
+    """Störmer-Verlet in position form (drift-kick-drift, leapfrog): second order, one ABA per step.
+
+    One step of length ``h`` from ``(x, v)`` at ``t``, with ``a(x, v, t)`` the
+    accelerations of eqs. 4-5::
+
+        x_mid = x + h/2 v                          drift to the midpoint
+        v_mid = v + h/2 a_prev                     predicted midpoint velocity
+        a_mid = a(x_mid, v_mid, t + h/2)           one ABA
+        v'    = v + h a_mid                        kick
+        x'    = x_mid + h/2 v' = x + h v + h^2/2 a_mid
+
+    With forces that depend on positions and time only this is the symplectic
+    leapfrog, error O(h^2). The forcing is evaluated at the middle of the
+    step, so a contact force that starts or stops at a step boundary (the
+    report's contacts switch at whole control periods) contributes its exact
+    impulse and a force ramp is integrated to second order. The
+    velocity-dependent terms (Coriolis, friction, damping) see the predicted
+    ``v_mid``: ``a_prev`` is the previous step's ``a_mid``, so its error is
+    O(h^2) and the method stays second order (the motor side, linear, uses
+    its exact acceleration at ``t``). The drift and the kick are one matrix
+    product each; the midpoint vector also carries a copy of ``x``.
+    """
+
+    name = "verlet"
+    order = 2
+
+    def _build_step_matrices(self) -> None:
+        n, h, A = self.n, self.h, self._motor_acceleration
+        w = self._work[0]
+        Q, T, V, W = (self._select(b * n) for b in range(4))
+        D = self._select(w.i_ddq)
+        S = [self._select(w.i_start + b * n) for b in range(4)]  # the copy of x
+        # drift: x_mid, predicted v_mid, their link torque, and a copy of x
+        x_mid = np.vstack([Q + 0.5 * h * V, T + 0.5 * h * W, V + 0.5 * h * D, W + 0.5 * h * A])
+        self._P_drift = np.ascontiguousarray(np.vstack([x_mid, self._L @ x_mid, Q, T, V, W]))
+        # kick and drift from the midpoint vector: x' = x + h v + h^2/2 a_mid, v' = v + h a_mid
+        x_new = np.vstack(
+            [
+                S[0] + h * S[2] + 0.5 * h * h * D,
+                S[1] + h * S[3] + 0.5 * h * h * A,
+                S[2] + h * D,
+                S[3] + h * A,
+            ]
+        )
+        self._P_kick = self._with_torque_rows(x_new)
+
+    def advance(
+        self,
+        tau_m: np.ndarray,
+        substeps: int,
+        external: ExternalTorque | None = None,
+        t0: float = 0.0,
+    ) -> None:
+        """Advance by ``substeps`` Verlet steps with ``tau_m`` held (arguments of
+        :meth:`SemiImplicitEuler.advance`; ``external`` is evaluated at the step midpoints
+        ``t0 + (i + 1/2) h``)."""
+        self._start(tau_m)
+        aba, model, data, h = pin.aba, self._model, self._data, self.h
+        drift, kick = self._P_drift, self._P_kick
+        motor_f = self._motor_nonlinear
+        w, mid = self._work
+        for i in range(substeps):
+            drift.dot(w.z, out=mid.target)  # x_mid, v_mid, tau_mid, copy of x
+            link_torque = self._link_torque(mid, external, t0 + (i + 0.5) * h)
+            if motor_f is not None:
+                mid.f[:] = motor_f.torque(mid.dtheta)
+            mid.ddq[:] = aba(model, data, mid.q, mid.dq, link_torque)
+            kick.dot(mid.z, out=w.state_and_torque)  # x', v', tau(x')
+            w.ddq[:] = mid.ddq  # a_prev of the next step
+
+
+#: The integrators by name (``simulate(..., integrator=NAME)``).
+INTEGRATORS: dict[str, type[SemiImplicitEuler]] = {
+    SemiImplicitEuler.name: SemiImplicitEuler,
+    StormerVerlet.name: StormerVerlet,
+}
+
+
+def make_integrator(name: str, robot: ElasticRobot, step: float) -> SemiImplicitEuler:
+    """The integrator called ``name`` (see :data:`INTEGRATORS`) for ``robot`` and plant step ``step``."""
+    cls = INTEGRATORS.get(name) if isinstance(name, str) else None
+    if cls is None:
+        raise ParameterError("integrator", name, f"must be one of {sorted(INTEGRATORS)}")
+    return cls(robot, step)

@@ -11,6 +11,9 @@ commanded torque, so the same object runs on a real robot's log.
 
 from __future__ import annotations
 
+import contextvars
+import math
+import re
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -18,9 +21,11 @@ from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+import pinocchio as pin
 
+from .contacts import BoundSchedule
 from .errors import ParameterError, SimulationError
-from .integrator import SemiImplicitEuler
+from .integrator import make_integrator
 from .robot import ElasticRobot, State
 from .sensors import IDEAL_SENSORS, Measurement, SensorModel
 
@@ -32,6 +37,12 @@ ExternalTorque = Callable[[float, np.ndarray], np.ndarray | None]
 
 #: The per-joint column groups of every log, in order.
 STATE_COLUMNS = ("q", "dq", "theta", "dtheta", "tau_m", "tau_J", "tau_ext")
+
+#: When set, ``simulate`` hands its arguments to this function instead of
+#: simulating (see :mod:`elasticjoint.batch`, which runs many calls in lockstep).
+_SIMULATE_HOOK: contextvars.ContextVar[Callable[..., SimulationResult] | None] = contextvars.ContextVar(
+    "elasticjoint_simulate_hook", default=None
+)
 
 
 @runtime_checkable
@@ -155,10 +166,20 @@ class SimulationResult:
         return pd.DataFrame(self.column_arrays())
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the log as CSV (columns ``t, q_1..q_n, ..., energy, <signals>``)."""
+        """Write the log as CSV (columns ``t, q_1..q_n, ..., energy, <signals>``).
+
+        Floats are written with ``%.10g``, NaN as an empty field: the file
+        pandas' ``DataFrame.to_csv(index=False, float_format="%.10g")`` writes
+        (it is used for columns of other types), byte for byte, in a fraction
+        of its time.
+        """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.to_dataframe().to_csv(path, index=False, float_format="%.10g")
+        text = _csv_text(self.column_arrays())
+        if text is None:
+            self.to_dataframe().to_csv(path, index=False, float_format="%.10g")
+        else:
+            path.write_text(text)
         return path
 
     def to_npz(self, path: str | Path) -> Path:
@@ -177,6 +198,41 @@ class SimulationResult:
         }
         np.savez_compressed(path, **self.column_arrays(), __meta__=np.array(json.dumps(meta, default=str)))
         return path
+
+
+def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-by-row dot products of (N, n) arrays: the same sums as ``np.dot`` on each row."""
+    return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
+
+
+_ndarray = np.ndarray
+_FLOAT = np.dtype(float)
+_PLAIN_NAME = re.compile(r"^[^,\"\r\n]*$")
+_NAN_FIELD = re.compile(r"(^|,)nan(?=,|$)", re.MULTILINE)
+
+
+def _csv_text(columns: Mapping[str, np.ndarray]) -> str | None:
+    """The CSV text of float and integer columns as pandas writes it; None for anything else."""
+    names = list(columns)
+    if not names or not all(_PLAIN_NAME.match(name) and name.strip() == name and name for name in names):
+        return None
+    formats, lists = [], []
+    for name in names:
+        arr = np.asarray(columns[name])
+        if arr.ndim != 1:
+            return None
+        if arr.dtype == np.float64:
+            formats.append("%.10g")
+        elif arr.dtype.kind in "iu":
+            formats.append("%d")
+        else:
+            return None
+        lists.append(arr.tolist())
+    row = ",".join(formats)
+    lines = [",".join(names)]
+    lines.extend(row % values for values in zip(*lists, strict=True))
+    text = "\n".join(lines) + "\n"
+    return _NAN_FIELD.sub(r"\1", text) if "nan" in text else text
 
 
 def _resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque | None, Any]:
@@ -198,9 +254,117 @@ def _as_torque(value: Any, n: int, what: str, t: float) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n,):
         raise SimulationError(f"{what} returned shape {arr.shape}, expected ({n},): {value!r}", t)
-    if not np.all(np.isfinite(arr)):
+    # one dot product is finite exactly when every entry is (or it overflowed: check again)
+    if not math.isfinite(arr.dot(arr)) and not np.all(np.isfinite(arr)):
         raise SimulationError(f"{what} returned a non-finite torque {arr!r}", t)
     return arr
+
+
+class PointForceTorque:
+    """The joint torque of a contact schedule, ``sum_i J_i(q)^T F_i(t)`` (eq. 19), for the plant loop.
+
+    The same numbers as :class:`~elasticjoint.contacts.BoundSchedule` (the same
+    contact frames on a copy of the model, the same operations), arranged so
+    that a plant step pays only for the contacts that can act:
+    :meth:`for_period` returns, for a control period, a function of ``(t, q)``
+    over just those contacts, or None when none can act.
+
+    Args:
+        schedule: a :class:`~elasticjoint.contacts.ContactSchedule` (or a bound one).
+        robot: the robot the contacts act on.
+    """
+
+    def __init__(self, schedule: Any, robot: ElasticRobot) -> None:
+        contacts = tuple(getattr(schedule, "schedule", schedule))
+        model = robot.model.copy()
+        items = []
+        for i, c in enumerate(contacts):
+            link_id = robot.frame_id(c.link)
+            link = model.frames[link_id]
+            placement = link.placement * pin.SE3(np.eye(3), np.asarray(c.offset))
+            frame = pin.Frame(
+                f"contact_{i}_{c.label or c.link}",
+                link.parentJoint,
+                link_id,
+                placement,
+                pin.FrameType.OP_FRAME,
+            )
+            fid = model.addFrame(frame, False)
+            items.append((c.start, c.end, c.profile == "ramp", np.asarray(c.force), fid))
+        self.contacts = contacts
+        self.model = model
+        self.data = model.createData()
+        self.items = tuple(items)
+        self.zeros = np.zeros(robot.n)
+        self.zeros.setflags(write=False)
+        self._functions: dict[tuple[int, ...], ExternalTorque] = {}
+
+    def active_between(self, t0: float, t1: float) -> bool:
+        """True if some contact acts at some time in ``[t0, t1)`` (or at ``t0`` when equal)."""
+        if t1 <= t0:
+            return any(start < t0 < end for start, end, *_ in self.items)
+        return any(start < t1 and end > t0 for start, end, *_ in self.items)
+
+    def __call__(self, t: float, q: np.ndarray) -> np.ndarray:
+        """External joint torque [Nm] at time ``t`` and link position ``q``."""
+        return self._function(tuple(range(len(self.items))))(t, q)
+
+    def for_period(self, t0: float, t1: float) -> ExternalTorque | None:
+        """``(t, q) -> tau_ext`` over the contacts acting somewhere in ``[t0, t1)``, or None."""
+        key = tuple(i for i, it in enumerate(self.items) if it[0] < t1 and it[1] > t0)
+        return self._function(key) if key else None
+
+    def periods(self, times: np.ndarray, period: float) -> list[ExternalTorque | None]:
+        """:meth:`for_period` for every period ``[t_k, t_k + period)`` of the sample times."""
+        times = np.asarray(times, dtype=float)
+        if not self.items:
+            return [None] * times.size
+        acting = np.stack([(start < times + period) & (end > times) for start, end, *_ in self.items], axis=1)
+        out: list[ExternalTorque | None] = []
+        for row in acting.tolist():
+            key = tuple(i for i, on in enumerate(row) if on)
+            out.append(self._function(key) if key else None)
+        return out
+
+    def _function(self, key: tuple[int, ...]) -> ExternalTorque:
+        fn = self._functions.get(key)
+        if fn is None:
+            fn = self._functions[key] = self._make(tuple(self.items[i] for i in key))
+        return fn
+
+    def _make(self, items: tuple) -> ExternalTorque:
+        model, data, zeros = self.model, self.data, self.zeros
+        jacobian, frame = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        if len(items) == 1:
+            start, end, ramp, force, fid = items[0]
+            if not ramp:
+
+                def constant(t: float, q: np.ndarray) -> np.ndarray:
+                    if start < t < end:
+                        return force.dot(jacobian(model, data, q, fid, frame)[:3])
+                    return zeros
+
+                return constant
+            span = end - start
+
+            def ramped(t: float, q: np.ndarray) -> np.ndarray:
+                if start < t < end:
+                    return (force * ((t - start) / span)).dot(jacobian(model, data, q, fid, frame)[:3])
+                return zeros
+
+            return ramped
+
+        def several(t: float, q: np.ndarray) -> np.ndarray:
+            tau = None
+            for start, end, ramp, force, fid in items:
+                if start < t < end:
+                    J = jacobian(model, data, q, fid, frame)
+                    f = force * ((t - start) / (end - start)) if ramp else force
+                    term = f.dot(J[:3])
+                    tau = term if tau is None else tau + term
+            return zeros if tau is None else tau
+
+        return several
 
 
 def simulate(
@@ -217,6 +381,7 @@ def simulate(
     control_period: float = 1e-3,
     progress: bool = False,
     metadata: Mapping[str, Any] | None = None,
+    integrator: str = "euler",
 ) -> SimulationResult:
     """Simulate an elastic-joint robot for ``duration`` seconds.
 
@@ -238,6 +403,8 @@ def simulate(
             a whole number of plant steps.
         progress: show a progress bar.
         metadata: recorded in the result.
+        integrator: ``"euler"`` (semi-implicit Euler, the default) or ``"verlet"``
+            (Störmer-Verlet, second order); see :mod:`elasticjoint.integrator`.
 
     Returns:
         A :class:`SimulationResult` with one row per control instant, ``t = 0 ... duration``.
@@ -246,6 +413,23 @@ def simulate(
         ParameterError: inconsistent rates or arguments.
         SimulationError: the state became non-finite (the message names the time).
     """
+    hook = _SIMULATE_HOOK.get()
+    if hook is not None:
+        return hook(
+            robot=robot,
+            duration=duration,
+            initial_state=initial_state,
+            controller=controller,
+            tau_m=tau_m,
+            external=external,
+            sensors=sensors,
+            monitors=monitors,
+            plant_step=plant_step,
+            control_period=control_period,
+            progress=progress,
+            metadata=metadata,
+            integrator=integrator,
+        )
     substeps, periods = check_rates(plant_step, control_period, duration)
     if controller is not None and tau_m is not None:
         raise ParameterError("tau_m", tau_m, "give either a controller or a constant tau_m, not both")
@@ -257,60 +441,82 @@ def simulate(
     if controller is None and (constant_tau.shape != (n,) or not np.all(np.isfinite(constant_tau))):
         raise ParameterError("tau_m", tau_m, f"must be {n} finite torques [Nm]")
     ext_fn, ext_active = _resolve_external(external, robot)
-    reader = (sensors or IDEAL_SENSORS).reader()
+    contact_torque = PointForceTorque(ext_fn.schedule, robot) if isinstance(ext_fn, BoundSchedule) else None
+    integ = make_integrator(integrator, robot, plant_step)
+    sensor_model = sensors or IDEAL_SENSORS
+    # noise-free sensors with measured velocities: the measurement is the true state (SensorModel.is_ideal)
+    ideal = type(sensor_model) is SensorModel and sensor_model.is_ideal
+    reader = sensor_model.reader()
     for obj in (controller, *monitors):
         reset = getattr(obj, "reset", None)
         if callable(reset):
             reset()
 
-    integ = SemiImplicitEuler(robot, plant_step)
     integ.set_state(initial_state)
     h, tc = float(plant_step), float(control_period)
     N = periods + 1
-    log = {name: np.empty((N, n)) for name in STATE_COLUMNS}
-    energy = np.empty(N)
+    if contact_torque is not None:
+        contact_periods = contact_torque.periods(np.arange(N) * tc, tc)
+    states = np.empty((N, 4 * n))  # rows [q, theta, dq, dtheta]: the integrator's buffer
+    tau_m_log = np.empty((N, n))
+    tau_J_log = np.empty((N, n))
+    tau_ext_log = np.zeros((N, n))
     signal_rows: dict[str, list[Any]] = {m.name: [] for m in monitors}
-    zeros = np.zeros(n)
-    tau_prev = zeros
+    updates = [(m.update, signal_rows[m.name].append) for m in monitors]
+    tau_prev = np.zeros(n)
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=periods, unit="ms" if abs(tc - 1e-3) < 1e-12 else "step", leave=False)
 
+    model, data = robot.model, robot.model.createData()
+    kinetic, potential = pin.computeKineticEnergy, pin.computePotentialEnergy
+    B, K = robot.motor_inertia, robot.joint_stiffness
     q, dq, theta, dtheta = integ.q, integ.dq, integ.theta, integ.dtheta
+    buffer, advance, joint_torque, measure = integ.buffer, integ.advance, integ.joint_torque, reader.measure
+    shape = (n,)
     start = _time.perf_counter()
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(N):
             t_k = k * tc
-            tau_J = integ.joint_torque()
-            meas = reader.measure(t_k, q, dq, theta, dtheta, tau_J)
+            tau_J = joint_torque()
+            if ideal:
+                meas = Measurement(t_k, q.copy(), dq.copy(), theta.copy(), dtheta.copy(), tau_J.copy())
+            else:
+                meas = measure(t_k, q, dq, theta, dtheta, tau_J)
             if controller is not None:
-                command = _as_torque(controller(t_k, meas), n, "the controller", t_k)
+                command = controller(t_k, meas)
+                # a float array of the right shape, finite: as _as_torque would return it
+                if (
+                    type(command) is not _ndarray
+                    or command.dtype is not _FLOAT
+                    or command.shape != shape
+                    or not math.isfinite(command.dot(command))
+                ):
+                    command = _as_torque(command, n, "the controller", t_k)
             else:
                 command = constant_tau
-            for mon in monitors:
-                signal_rows[mon.name].append(mon.update(t_k, meas, tau_prev))
-            tau_ext_k = None
-            if ext_fn is not None and (ext_active is None or ext_active(t_k, t_k)):
-                tau_ext_k = ext_fn(t_k, q)
-            log["q"][k] = q
-            log["dq"][k] = dq
-            log["theta"][k] = theta
-            log["dtheta"][k] = dtheta
-            log["tau_m"][k] = command
-            log["tau_J"][k] = tau_J
-            log["tau_ext"][k] = zeros if tau_ext_k is None else tau_ext_k
-            energy[k] = robot.total_energy(q, dq, theta, dtheta)
+            for update, append in updates:
+                append(update(t_k, meas, tau_prev))
+            if contact_torque is not None:
+                contact = contact_periods[k]
+                if contact is not None:  # zero unless a contact acts at t_k itself
+                    tau_ext_log[k] = contact(t_k, q)
+            elif ext_fn is not None and (ext_active is None or ext_active(t_k, t_k)):
+                tau_ext_log[k] = ext_fn(t_k, q)
+            states[k] = buffer
+            tau_m_log[k] = command
+            tau_J_log[k] = tau_J
             if k == periods:
                 break
-            if ext_fn is None or (ext_active is not None and not ext_active(t_k, t_k + tc)):
-                for _ in range(substeps):
-                    integ.step(command, None)
+            if contact_torque is not None:
+                advance(command, substeps, contact_periods[k], t_k)
+            elif ext_fn is None or (ext_active is not None and not ext_active(t_k, t_k + tc)):
+                advance(command, substeps)
             else:
-                for i in range(substeps):
-                    integ.step(command, ext_fn(t_k + i * h, q))
-            if not np.isfinite(integ.buffer).all():
+                advance(command, substeps, ext_fn, t_k)
+            if not math.isfinite(buffer.dot(buffer)) and not np.isfinite(buffer).all():
                 raise SimulationError(
                     f"the state became non-finite during the control period ending at t = {t_k + tc:.6g} s "
                     f"(last finite sample at t = {t_k:.6g} s); the plant step {h:g} s may be too large "
@@ -320,6 +526,26 @@ def simulate(
             tau_prev = command
             if bar is not None and k % 100 == 99:
                 bar.update(100)
+    log = {
+        "q": states[:, :n],
+        "theta": states[:, n : 2 * n],
+        "dq": states[:, 2 * n : 3 * n],
+        "dtheta": states[:, 3 * n :],
+        "tau_m": tau_m_log,
+        "tau_J": tau_J_log,
+        "tau_ext": tau_ext_log,
+    }
+    log = {name: np.ascontiguousarray(arr) for name, arr in log.items()}
+    # the total energy E_J (eq. 8) of every sample, with ElasticRobot.total_energy's operations:
+    # Pinocchio's kinetic and potential energy per sample, 0.5 x^T D x as row-wise dot products
+    Q, DQ, TH, DTH = log["q"], log["dq"], log["theta"], log["dtheta"]
+    D = TH - Q
+    energy = (
+        np.array([kinetic(model, data, a, b) for a, b in zip(Q, DQ, strict=True)])
+        + 0.5 * _rowdot(B * DTH, DTH)
+        + np.array([potential(model, data, a) for a in Q])
+        + 0.5 * _rowdot(K * D, D)
+    )
     wall = _time.perf_counter() - start
     if bar is not None:
         bar.update(periods - bar.n)
@@ -344,5 +570,5 @@ def simulate(
         wall_time=wall,
         signals=signals,
         metadata=dict(metadata or {}),
-        **log,
+        **{name: log[name] for name in STATE_COLUMNS},
     )

@@ -12,6 +12,8 @@ from ..sensors import Measurement
 __all__ = ["check_sample"]
 
 _FIELDS = ("q", "dq", "theta", "dtheta", "tau_J")
+_TIME_TYPES = (int, float, np.floating)
+_ndarray = np.ndarray
 
 
 def check_sample(t: float, measurement: Measurement, tau_m: np.ndarray, n: int, last_t: float | None) -> None:
@@ -19,11 +21,45 @@ def check_sample(t: float, measurement: Measurement, tau_m: np.ndarray, n: int, 
 
     Checks: ``t`` finite and after the previous sample, every field of the
     measurement and ``tau_m`` of shape (n,) and finite.
+
+    This runs once per monitor and sample, so the common case (plain float
+    arrays of the right shape, all finite) is decided with a handful of Python
+    operations: the sum of all entries is finite exactly when every entry is
+    (unless it overflows, which sends the sample to the field-by-field check).
     """
-    if not isinstance(t, (int, float, np.floating)) or not math.isfinite(t):
+    if not isinstance(t, _TIME_TYPES) or not math.isfinite(t):
         raise MeasurementError("t", t, "must be a finite time [s]")
     if last_t is not None and t <= last_t:
         raise MeasurementError("t", t, f"must be after the previous sample t = {last_t!r}")
+    q = getattr(measurement, "q", None)
+    dq = getattr(measurement, "dq", None)
+    theta = getattr(measurement, "theta", None)
+    dtheta = getattr(measurement, "dtheta", None)
+    tau_J = getattr(measurement, "tau_J", None)
+    shape = (n,)
+    if (
+        type(q) is _ndarray
+        and type(dq) is _ndarray
+        and type(theta) is _ndarray
+        and type(dtheta) is _ndarray
+        and type(tau_J) is _ndarray
+        and type(tau_m) is _ndarray
+        and q.shape == shape
+        and dq.shape == shape
+        and theta.shape == shape
+        and dtheta.shape == shape
+        and tau_J.shape == shape
+        and tau_m.shape == shape
+        and math.isfinite(
+            sum(q.tolist() + dq.tolist() + theta.tolist() + dtheta.tolist() + tau_J.tolist() + tau_m.tolist())
+        )
+    ):
+        return
+    _check_fields(measurement, tau_m, n)
+
+
+def _check_fields(measurement: Measurement, tau_m: np.ndarray, n: int) -> None:
+    """The field-by-field check, in order, with the messages of every monitor."""
     for name in _FIELDS:
         value = getattr(measurement, name, None)
         if not isinstance(value, np.ndarray) or value.shape != (n,):

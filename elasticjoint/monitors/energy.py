@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ParameterError
-from ..friction import FrictionModel, NoFriction
+from ..friction import FrictionModel, NoFriction, ViscousFriction
 from ..robot import ElasticRobot, _friction
 from ..sensors import Measurement
 from .base import check_sample
@@ -94,6 +94,13 @@ class EnergyResidual:
         self._half_inv_k = 0.5 / robot.joint_stiffness
         self._sign = 1.0 if friction_sign == "physical" else -1.0
         self._no_friction = isinstance(self.friction, NoFriction) or self.friction.is_zero
+        # viscous friction's power v^T (D_v v), written out in update (FrictionModel.power's operations)
+        self._viscous = (
+            self.friction.coefficient
+            if type(self.friction) is ViscousFriction and not self._no_friction
+            else None
+        )
+        self._encoders = elastic_energy == "encoders"
         self.reset()
 
     def reset(self) -> None:
@@ -119,18 +126,33 @@ class EnergyResidual:
     def update(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> float:
         """Advance to sample ``t`` and return ``sigma`` [W]."""
         check_sample(t, measurement, tau_m, self.n, self._t)
-        energy = self.energy(measurement)
-        friction_power = 0.0 if self._no_friction else self.friction.power(measurement.dtheta)
+        # energy(measurement) and friction.power(dtheta), written out: this runs at the control rate
+        q, theta, dtheta = measurement.q, measurement.theta, measurement.dtheta
+        kinetic = pin.computeKineticEnergy(self._model, self._data, q, measurement.dq)
+        potential = pin.computePotentialEnergy(self._model, self._data, q)
+        if self._encoders:
+            d = theta - q
+            elastic = float((self._half_k * d).dot(d))
+        else:
+            tau_J = measurement.tau_J
+            elastic = float((self._half_inv_k * tau_J).dot(tau_J))
+        energy = kinetic + potential + float((self._half_b * dtheta).dot(dtheta)) + elastic
+        if self._no_friction:
+            friction_power = 0.0
+        elif self._viscous is not None:
+            friction_power = float(dtheta.dot(self._viscous * dtheta))
+        else:
+            friction_power = self.friction.power(dtheta)
         if self._t is None:
             self.energy0 = energy
         else:
             period = t - self._t
-            work = float(np.dot(tau_m, measurement.theta - self._theta))
+            work = float(tau_m.dot(theta - self._theta))
             work -= self._sign * 0.5 * period * (self._friction_power + friction_power)
             a = math.exp(-self.gain * period)
             self.sigma = a * self.sigma + (1.0 - a) * (energy - self._energy - work) / period
         self._t = float(t)
         self._energy = energy
-        self._theta = measurement.theta.copy()
+        self._theta = theta.copy()
         self._friction_power = friction_power
         return self.sigma
