@@ -16,7 +16,7 @@ from .errors import (
     SimulationError,
 )
 from .friction import CoulombViscousFriction, FrictionModel, NoFriction, ViscousFriction
-from .integrator import SemiImplicitEuler
+from .integrator import SemiImplicitEuler, StormerVerlet, SymplecticEuler
 from .robot import ElasticRobot, PowerTerms, State, load_robot
 from .sensors import IDEAL_SENSORS, Measurement, SensorModel
 from .simulation import Monitor, SimulationResult, simulate
@@ -41,6 +41,8 @@ __all__ = [
     "PowerTerms",
     "load_robot",
     "SemiImplicitEuler",
+    "SymplecticEuler",
+    "StormerVerlet",
     "Measurement",
     "SensorModel",
     "IDEAL_SENSORS",

@@ -1,4 +1,4 @@
-"""The plant integrators: fixed-step semi-implicit (symplectic) Euler, and Störmer-Verlet.
+"""The plant integrators: fixed-step semi-implicit Euler, its momentum (symplectic) form, Störmer-Verlet.
 
 One semi-implicit Euler step of length ``h`` on the state ``(q, dq, theta, dtheta)``::
 
@@ -10,9 +10,15 @@ One semi-implicit Euler step of length ``h`` on the state ``(q, dq, theta, dthet
     q      <- q      + h dq              ... then positions with the new velocities
     theta  <- theta  + h dtheta
 
-Without dissipation this map is symplectic: the energy ``E_J`` (eq. 8) is not
-conserved exactly but oscillates within a band of width O(h) with no secular
-drift.
+This is the map MuJoCo's ``Euler`` integrator applies (benchmarks/bench_mujoco.py
+agrees with it to 4e-13 rad). It is symplectic when the mass matrix is constant:
+without gravity the energy ``E_J`` (eq. 8) oscillates in a band of width O(h)
+with no drift. With a configuration-dependent ``M(q)`` driven by gravity the
+velocity update is not symplectic, and in fast free motion the energy drifts at
+a rate O(h) (0.03 J/s at h = 1e-4 s on the 3R tumbling at about 1 rad/s; well
+under 0.01 W in the report's controlled runs). :class:`SymplecticEuler`
+(``integrator="symplectic"``) is the momentum-form symplectic Euler, with no
+drift, at twice the cost; :class:`StormerVerlet` is second order.
 
 How a step is computed (the speed of every simulation rests on it): apart
 from Pinocchio's ABA, everything in a step is linear in the state, the link
@@ -46,7 +52,7 @@ from .errors import ParameterError
 from .friction import FrictionModel, NoFriction, ViscousFriction
 from .robot import ElasticRobot, State
 
-__all__ = ["SemiImplicitEuler", "StormerVerlet", "INTEGRATORS", "make_integrator"]
+__all__ = ["SemiImplicitEuler", "StormerVerlet", "SymplecticEuler", "INTEGRATORS", "make_integrator"]
 
 ExternalTorque = Callable[[float, np.ndarray], np.ndarray]
 
@@ -122,6 +128,7 @@ class SemiImplicitEuler:
         self._inv_b = 1.0 / robot.motor_inertia
         motor_viscous, self._motor_nonlinear = _split_friction(robot.motor_friction, n)
         link_viscous, self._link_nonlinear = _split_friction(robot.link_friction, n)
+        self._motor_viscous, self._link_viscous = motor_viscous, link_viscous
         self._work = [
             _WorkVector(n, self._motor_nonlinear is not None, start_copy=self.order == 2) for _ in range(2)
         ]
@@ -369,10 +376,83 @@ class StormerVerlet(SemiImplicitEuler):
             w.ddq[:] = mid.ddq  # a_prev of the next step
 
 
+class SymplecticEuler(SemiImplicitEuler):
+    """Symplectic Euler in momentum form: no secular energy drift when ``M`` depends on ``q``.
+
+    :class:`SemiImplicitEuler` updates the link *velocity* with the acceleration
+    of the old state. That map is symplectic only for a constant mass matrix:
+    with ``M(q)`` (and gravity to drive the configuration) its energy error
+    drifts at a rate O(h) (MuJoCo's ``Euler`` is the same map). This integrator
+    is the symplectic Euler of the Hamiltonian system instead, on the link
+    momentum ``p = M(q) dq`` (``dp/dt = tau - g + C^T dq``)::
+
+        v*      = 2 dq_k - dq_(k-1)                           predicted new velocity
+        f       = tau_link + tau_ext + C(q_k, v*)^T v*        (Pinocchio's Coriolis matrix)
+        dq_k+1  = M(q_k)^-1 (p_k + h (f - g(q_k)))  = h ABA(q_k, 0, p_k / h + f)
+        p_k+1   = p_k + h (f - g(q_k))
+        theta_dot, q, theta as in :class:`SemiImplicitEuler` (velocities first)
+
+    The exact symplectic Euler solves ``f`` at the new velocity; the linear
+    predictor ``v*`` is O(h^2) from it, which leaves an O(h^3) defect per step:
+    in free motion the energy stays in an O(h) band with no drift measurable
+    over 20 s (tests/test_integrator.py). It costs about twice a
+    :class:`SemiImplicitEuler` step (Coriolis matrix and gravity besides ABA).
+    """
+
+    name = "symplectic"
+    order = 1
+
+    def __init__(self, robot: ElasticRobot, step: float = 1e-4) -> None:
+        super().__init__(robot, step)
+        n = self.n
+        self._p = np.zeros(n)
+        self._v_prev = np.zeros(n)
+        self._zero = np.zeros(n)
+        self._h_inv_b = self.h * self._inv_b
+
+    def set_state(self, state: State) -> None:
+        """Copy ``state`` into the buffer; the momentum ``p = M(q) dq`` from Pinocchio's CRBA."""
+        super().set_state(state)
+        self._p[:] = self.robot.mass_matrix(state.q) @ state.dq
+        self._v_prev[:] = state.dq
+
+    def advance(
+        self,
+        tau_m: np.ndarray,
+        substeps: int,
+        external: ExternalTorque | None = None,
+        t0: float = 0.0,
+    ) -> None:
+        """Advance by ``substeps`` steps with ``tau_m`` held (arguments of :meth:`SemiImplicitEuler.advance`)."""
+        aba, coriolis, gravity = pin.aba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
+        model, data, h = self._model, self._data, self.h
+        w = self._work[0]
+        q, theta, dq, dtheta, x = w.q, w.theta, w.dq, w.dtheta, w.x
+        p, v_prev, zero, inv_h = self._p, self._v_prev, self._zero, 1.0 / h
+        motor_f = self._motor_nonlinear
+        for i in range(substeps):
+            self._L.dot(x, out=w.tau)
+            link = self._link_torque(w, external, t0 + i * h)
+            v_star = 2.0 * dq - v_prev
+            f = link + coriolis(model, data, q, v_star).T.dot(v_star)
+            g = gravity(model, data, q)
+            v_new = h * aba(model, data, q, zero, p * inv_h + f)
+            p += h * (f - g)
+            motor = tau_m - w.tau - self._link_viscous * dq - self._motor_viscous * dtheta
+            if motor_f is not None:
+                motor -= motor_f.torque(dtheta)
+            dtheta += self._h_inv_b * motor
+            v_prev[:] = dq
+            dq[:] = v_new
+            q += h * dq
+            theta += h * dtheta
+
+
 #: The integrators by name (``simulate(..., integrator=NAME)``).
 INTEGRATORS: dict[str, type[SemiImplicitEuler]] = {
     SemiImplicitEuler.name: SemiImplicitEuler,
     StormerVerlet.name: StormerVerlet,
+    SymplecticEuler.name: SymplecticEuler,
 }
 
 

@@ -403,7 +403,8 @@ def simulate(
             a whole number of plant steps.
         progress: show a progress bar.
         metadata: recorded in the result.
-        integrator: ``"euler"`` (semi-implicit Euler, the default) or ``"verlet"``
+        integrator: ``"euler"`` (semi-implicit Euler, the default), ``"symplectic"``
+            (its momentum form: no energy drift with M(q)) or ``"verlet"``
             (Störmer-Verlet, second order); see :mod:`elasticjoint.integrator`.
 
     Returns:
