@@ -105,6 +105,10 @@ def reproduce(
         from .plotting import write_figures
 
         written = [p.name for p in write_figures(runs, out)]
+        if "ideal" in runs and runs["ideal"].momentum is not None:
+            from .momentum_figure import write_momentum_figure
+
+            written.append(Path(write_momentum_figure(runs["ideal"], out)).name)
     summary = {
         "generated_by": f"elasticjoint {__version__}: elasticjoint reproduce",
         "cases_run": names,
@@ -165,9 +169,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 speed=args.speed,
             )
             for name, case in summary["cases"].items():
+                momentum = case.get("momentum", {}).get("contacts_detected_count", "-")
                 print(
-                    f"{name:<22} contacts detected {case['contacts_detected_count']:<5} "
-                    f"false positives {case['false_positive_time']:.3f} s   wall {case['wall_time']:.2f} s"
+                    f"{name:<22} contacts detected: energy {case['contacts_detected_count']:<4} "
+                    f"momentum {momentum:<4} false positives (energy) {case['false_positive_time']:.3f} s"
                 )
             print(f"wrote {args.out / 'summary.json'}")
         elif args.command == "document":

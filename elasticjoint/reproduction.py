@@ -152,7 +152,7 @@ def _case_section(name: str, case: dict[str, Any]) -> list[str]:
         f"{params['monitor']['friction']!s}, sign {params['monitor']['friction_sign']}, elastic energy "
         f"from the {params['monitor']['elastic_energy']}. Contacts detected: "
         f"{case['contacts_detected_count']} ({', '.join(case['contacts_detected']) or 'none'}); "
-        f"false positives {_fmt(case['false_positive_time'])} s; wall time {_fmt(case['wall_time'])} s.",
+        f"false positives {_fmt(case['false_positive_time'])} s.",
         "",
         "| phase | interval [s] | contact | the report says | max abs(sigma) [W] | outside settling [W] "
         "| detected | first detection [s] | delay [s] | false positives [s] | |",
@@ -208,14 +208,14 @@ def render_reproduction(summary: dict[str, Any]) -> str:
         "",
         "## Overview",
         "",
-        "| case | contacts detected | false positives [s] | max abs(sigma) outside contacts [W] | wall time [s] |",
-        "|---|---|---|---|---|",
+        "| case | contacts detected | false positives [s] | max abs(sigma) outside contacts [W] |",
+        "|---|---|---|---|",
     ]
     for name, case in summary["cases"].items():
         quiet = [r["max_abs_sigma_quiet"] for r in case["phases"].values() if r["max_abs_sigma_quiet"] is not None]
         lines.append(
             f"| `{name}` | {case['contacts_detected_count']} ({', '.join(case['contacts_detected']) or 'none'}) "
-            f"| {_fmt(case['false_positive_time'])} | {_fmt(max(quiet) if quiet else None)} | {_fmt(case['wall_time'])} |"
+            f"| {_fmt(case['false_positive_time'])} | {_fmt(max(quiet) if quiet else None)} |"
         )
     lines += ["", "## Case by case", ""]
     for name, case in summary["cases"].items():
