@@ -139,7 +139,7 @@ class BoundSchedule:
         self._data = model.createData()
         self._items = tuple(
             (c.start, c.end, c.profile == "ramp", np.asarray(c.force), fid)
-            for c, fid in zip(schedule.contacts, ids)
+            for c, fid in zip(schedule.contacts, ids, strict=True)
         )
         self._zeros = np.zeros(robot.n)
         self._zeros.setflags(write=False)

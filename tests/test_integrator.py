@@ -21,9 +21,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elasticjoint.integrator import SymplecticEuler
-
 from elasticjoint import CoulombViscousFriction, ParameterError, SemiImplicitEuler, State, simulate
+from elasticjoint.integrator import SymplecticEuler
 
 Q0 = np.array([0.3, 0.2, 0.5])
 FREE_STATE = State(
