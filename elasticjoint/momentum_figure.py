@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import ParameterError
+from .monitors.detector import mask_runs
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -31,16 +32,7 @@ _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:
 
 
 def _shade(ax: Any, t: np.ndarray, mask: np.ndarray, color: str) -> None:
-    if not mask.any():
-        return
-    edges = np.diff(mask.astype(np.int8))
-    starts = list(np.flatnonzero(edges == 1) + 1)
-    ends = list(np.flatnonzero(edges == -1) + 1)
-    if mask[0]:
-        starts.insert(0, 0)
-    if mask[-1]:
-        ends.append(mask.size - 1)
-    for i0, i1 in zip(starts, ends, strict=True):
+    for i0, i1 in mask_runs(mask):
         ax.axvspan(t[i0], t[i1], color=color, alpha=0.15, lw=0, zorder=0)
 
 

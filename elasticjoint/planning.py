@@ -54,6 +54,7 @@ from .control import ControlGains, MotorPDController
 from .errors import ParameterError
 from .monitors import EnergyResidual, find_events
 from .robot import ElasticRobot, State
+from .scenarios import add_log_columns
 from .sensors import SensorModel
 from .simulation import SimulationResult, check_rates, simulate
 
@@ -851,7 +852,7 @@ def run_study(
         progress=progress,
         metadata=meta,
     )
-    _add_columns(result, robot, trajectory, bound, schedule, threshold)
+    add_log_columns(result, robot, trajectory, bound, threshold)
     events = find_events(result.t, result.signals["sigma"], threshold, "sigma")
     result.metadata["events"] = [e.to_dict() for e in events]
     result.metadata["detections"] = contact_detections(result, schedule, threshold, 5.0 / monitor_gain)
@@ -860,39 +861,6 @@ def run_study(
 
 def _labels(schedule: ContactSchedule) -> list[str]:
     return [c.label or f"c{i + 1}" for i, c in enumerate(schedule)]
-
-
-def _add_columns(result: SimulationResult, robot: ElasticRobot, traj: Any, bound: Any,
-                 schedule: ContactSchedule, threshold: float) -> None:
-    """Tool tip (desired and actual), contact points and forces, detector state (as run_scenario)."""
-    model, data = robot.model, robot.model.createData()
-    fid = robot.frame_id(robot.tip_frame)
-    N = result.t.size
-    qd, dqd = np.asarray(traj.q), np.asarray(traj.dq)
-    arrays = {name: np.empty((N, 3)) for name in ("tip", "tip_d", "tip_v", "tip_vd")}
-    for k in range(N):
-        J = pin.computeFrameJacobian(model, data, result.q[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-        arrays["tip"][k] = data.oMf[fid].translation
-        arrays["tip_v"][k] = J @ result.dq[k]
-        J = pin.computeFrameJacobian(model, data, qd[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-        arrays["tip_d"][k] = data.oMf[fid].translation
-        arrays["tip_vd"][k] = J @ dqd[k]
-    cols = result.columns
-    for name, arr in arrays.items():
-        for i, ax in enumerate("xyz"):
-            cols[f"{name}_{ax}"] = arr[:, i]
-    labels = _labels(schedule)
-    if labels:
-        points = np.empty((N, len(labels), 3))
-        forces = np.empty((N, len(labels), 3))
-        for k in range(N):
-            points[k], forces[k] = bound.points_and_forces(result.t[k], result.q[k])
-        for j, lab in enumerate(labels):
-            for i, ax in enumerate("xyz"):
-                cols[f"contact_{lab}_p{ax}"] = points[:, j, i]
-            for i, ax in enumerate("xyz"):
-                cols[f"contact_{lab}_f{ax}"] = forces[:, j, i]
-    cols["collision"] = (np.abs(result.signals["sigma"]) > threshold).astype(np.int8)
 
 
 def contact_detections(

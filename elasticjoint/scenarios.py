@@ -42,6 +42,7 @@ __all__ = [
     "expand_cases",
     "run_scenario",
     "run_cases",
+    "add_log_columns",
     "build_monitors",
     "summarize_phases",
     "summarize_signal",
@@ -445,7 +446,7 @@ def run_scenario(
         progress=progress,
         metadata={"scenario": s.name, "title": s.title},
     )
-    _add_columns(result, plant, traj, schedule, s)
+    add_log_columns(result, plant, traj, schedule, s.monitor.threshold)
     energy = [m for m in monitors if isinstance(m, EnergyResidual)]
     events = {m.name: find_events(result.t, result.signals[m.name], s.monitor.threshold, m.name) for m in energy}
     phases = summarize_phases(result.t, result.signals["sigma"], s, result.tau_ext)
@@ -470,37 +471,51 @@ def run_scenario(
     return ScenarioRun(s, result, events, phases, momentum)
 
 
-def _add_columns(result: SimulationResult, robot: ElasticRobot, traj: Any, schedule: Any, s: Scenario) -> None:
-    """Tool tip (desired and actual), contact points and forces, detector state."""
+def add_log_columns(
+    result: SimulationResult, robot: ElasticRobot, traj: Any, bound: Any, threshold: float
+) -> None:
+    """Add to a run's log the tool tip (desired and actual), each contact's point and force,
+    and the detector's state.
+
+    Columns ``tip_x..``, ``tip_d_x..`` (desired), ``tip_v_x..``, ``tip_vd_x..`` [m, m/s],
+    ``contact_<label>_px..`` [m] and ``contact_<label>_fx..`` [N] (zero while the
+    force does not act), and ``collision`` (``|sigma| > threshold``), as the replay reads them.
+
+    Args:
+        result: the run (its ``columns`` are extended).
+        robot: the robot (the tip frame is ``robot.tip_frame``).
+        traj: the desired joint trajectory (``q``, ``dq`` on the log's grid).
+        bound: the contact schedule bound to ``robot`` (:class:`~elasticjoint.contacts.BoundSchedule`).
+        threshold: the energy residual's ``eps`` [W].
+    """
     model, data = robot.model, robot.model.createData()
     fid = robot.frame_id(robot.tip_frame)
     N = result.t.size
-    tip = np.empty((N, 3))
-    tip_v = np.empty((N, 3))
-    tip_d = np.empty((N, 3))
-    tip_vd = np.empty((N, 3))
+    qd, dqd = np.asarray(traj.q), np.asarray(traj.dq)
+    arrays = {name: np.empty((N, 3)) for name in ("tip", "tip_d", "tip_v", "tip_vd")}
     for k in range(N):
         J = pin.computeFrameJacobian(model, data, result.q[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-        tip[k] = data.oMf[fid].translation
-        tip_v[k] = J @ result.dq[k]
-        Jd = pin.computeFrameJacobian(model, data, traj.q[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-        tip_d[k] = data.oMf[fid].translation
-        tip_vd[k] = Jd @ traj.dq[k]
+        arrays["tip"][k] = data.oMf[fid].translation
+        arrays["tip_v"][k] = J @ result.dq[k]
+        J = pin.computeFrameJacobian(model, data, qd[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        arrays["tip_d"][k] = data.oMf[fid].translation
+        arrays["tip_vd"][k] = J @ dqd[k]
     cols = result.columns
-    for name, arr in (("tip", tip), ("tip_d", tip_d), ("tip_v", tip_v), ("tip_vd", tip_vd)):
+    for name, arr in arrays.items():
         for i, ax in enumerate("xyz"):
             cols[f"{name}_{ax}"] = arr[:, i]
-    labels = [c.label or f"c{i + 1}" for i, c in enumerate(s.contacts)]
-    points = np.empty((N, len(labels), 3))
-    forces = np.empty((N, len(labels), 3))
-    for k in range(N):
-        points[k], forces[k] = schedule.points_and_forces(result.t[k], result.q[k])
-    for j, lab in enumerate(labels):
-        for i, ax in enumerate("xyz"):
-            cols[f"contact_{lab}_p{ax}"] = points[:, j, i]
-        for i, ax in enumerate("xyz"):
-            cols[f"contact_{lab}_f{ax}"] = forces[:, j, i]
-    cols["collision"] = (np.abs(result.signals["sigma"]) > s.monitor.threshold).astype(np.int8)
+    labels = [c.label or f"c{i + 1}" for i, c in enumerate(bound.schedule.contacts)]
+    if labels:
+        points = np.empty((N, len(labels), 3))
+        forces = np.empty((N, len(labels), 3))
+        for k in range(N):
+            points[k], forces[k] = bound.points_and_forces(result.t[k], result.q[k])
+        for j, lab in enumerate(labels):
+            for i, ax in enumerate("xyz"):
+                cols[f"contact_{lab}_p{ax}"] = points[:, j, i]
+            for i, ax in enumerate("xyz"):
+                cols[f"contact_{lab}_f{ax}"] = forces[:, j, i]
+    cols["collision"] = (np.abs(result.signals["sigma"]) > threshold).astype(np.int8)
 
 
 def quiet_mask(t: np.ndarray, s: Scenario) -> np.ndarray:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import MeasurementError, ParameterError
 
-__all__ = ["Event", "ThresholdDetector", "find_events"]
+__all__ = ["Event", "ThresholdDetector", "find_events", "mask_runs"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,25 @@ def _threshold(value: float) -> float:
     return eps
 
 
+def mask_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of True in a boolean array, as (first index, end index) pairs.
+
+    The end index is the first sample back to False, or the last sample for a
+    run still open at the end of the array.
+    """
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return []
+    edges = np.diff(mask.astype(np.int8))
+    starts = list(np.flatnonzero(edges == 1) + 1)
+    ends = list(np.flatnonzero(edges == -1) + 1)
+    if mask[0]:
+        starts.insert(0, 0)
+    if mask[-1]:
+        ends.append(mask.size - 1)
+    return list(zip(starts, ends, strict=True))
+
+
 def find_events(t: np.ndarray, values: np.ndarray, threshold: float, signal: str = "sigma") -> list[Event]:
     """All events of ``|values| > threshold`` over a sampled signal.
 
@@ -65,20 +84,12 @@ def find_events(t: np.ndarray, values: np.ndarray, threshold: float, signal: str
     if t.shape != v.shape or t.ndim != 1:
         raise ParameterError("values", v.shape, f"must match t's shape {t.shape}")
     above = np.abs(v) > eps
-    if not above.any():
-        return []
-    edges = np.diff(above.astype(np.int8))
-    starts = list(np.flatnonzero(edges == 1) + 1)
-    ends = list(np.flatnonzero(edges == -1) + 1)
-    if above[0]:
-        starts.insert(0, 0)
-    still_open = bool(above[-1])
-    if still_open:
-        ends.append(len(v) - 1)
+    runs = mask_runs(above)
+    still_open = bool(above[-1]) if above.size else False
     events = []
-    for k, (i0, i1) in enumerate(zip(starts, ends, strict=True)):
+    for k, (i0, i1) in enumerate(runs):
         # i1 is the first sample back below, or the last sample of an event still open
-        last = i1 + 1 if (still_open and k == len(starts) - 1) else i1
+        last = i1 + 1 if (still_open and k == len(runs) - 1) else i1
         seg = slice(i0, max(last, i0 + 1))
         j = i0 + int(np.argmax(np.abs(v[seg])))
         events.append(Event(signal, float(t[i0]), float(t[i1]), float(v[j]), float(t[j]), eps))

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MeasurementError, ParameterError
-from .detector import Event, ThresholdDetector, find_events
+from .detector import Event, ThresholdDetector, find_events, mask_runs
 
 __all__ = [
     "Rule",
@@ -396,14 +396,7 @@ def detect(rule: Rule, t: Any, signals: Mapping[str, Any]) -> RuleResult:
     mask = np.asarray(rule.combine(above), dtype=bool) if leaves else np.zeros(t.shape, bool)
     events: list[RuleEvent] = []
     if mask.any():
-        edges = np.diff(mask.astype(np.int8))
-        starts = list(np.flatnonzero(edges == 1) + 1)
-        ends = list(np.flatnonzero(edges == -1) + 1)
-        if mask[0]:
-            starts.insert(0, 0)
-        if mask[-1]:
-            ends.append(t.size - 1)
-        for i0, i1 in zip(starts, ends, strict=True):
+        for i0, i1 in mask_runs(mask):
             stop = i1 if (i1 > i0 and not mask[i1]) else i1 + 1  # samples of the event, as online
             fired = tuple(leaf.signal for leaf in leaves if above[leaf.signal][i0])
             peaks = []
