@@ -58,6 +58,12 @@ def run(quick: bool = False, energy_update: float | None = None) -> Section:
             plant_step=1e-3,
             integrator="verlet",
         ),
+        "same, symplectic Euler (momentum form) h = 0.1 ms (option)": sim(
+            controller=c.controller,
+            external=c.contacts,
+            monitors=[EnergyResidual(p, 900.0)],
+            integrator="symplectic",
+        ),
         "run_scenario('ideal'): + momentum residuals r, r_total (loop)": scenario_run,
     }
     times = interleaved(configs, repeat)
@@ -95,6 +101,7 @@ def run(quick: bool = False, energy_update: float | None = None) -> Section:
         baseline=bt,
         speedup=bt / ideal,
         verlet=times["same, Störmer-Verlet h = 1 ms (option)"],
+        symplectic=times["same, symplectic Euler (momentum form) h = 0.1 ms (option)"],
         duration=T,
     )
     plant = times["plant only (constant torque)"]

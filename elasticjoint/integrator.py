@@ -18,7 +18,7 @@ velocity update is not symplectic, and in fast free motion the energy drifts at
 a rate O(h) (0.03 J/s at h = 1e-4 s on the 3R tumbling at about 1 rad/s; well
 under 0.01 W in the report's controlled runs). :class:`SymplecticEuler`
 (``integrator="symplectic"``) is the momentum-form symplectic Euler, with no
-drift, at twice the cost; :class:`StormerVerlet` is second order.
+drift, at about three times the cost; :class:`StormerVerlet` is second order.
 
 How a step is computed (the speed of every simulation rests on it): apart
 from Pinocchio's ABA, everything in a step is linear in the state, the link
@@ -395,8 +395,9 @@ class SymplecticEuler(SemiImplicitEuler):
     The exact symplectic Euler solves ``f`` at the new velocity; the linear
     predictor ``v*`` is O(h^2) from it, which leaves an O(h^3) defect per step:
     in free motion the energy stays in an O(h) band with no drift measurable
-    over 20 s (tests/test_integrator.py). It costs about twice a
-    :class:`SemiImplicitEuler` step (Coriolis matrix and gravity besides ABA).
+    over 20 s (tests/test_integrator.py). It costs about three times a
+    :class:`SemiImplicitEuler` step (Coriolis matrix and gravity besides ABA,
+    and its update is not fused into one matrix product).
     """
 
     name = "symplectic"
@@ -427,25 +428,31 @@ class SymplecticEuler(SemiImplicitEuler):
         aba, coriolis, gravity = pin.aba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
         model, data, h = self._model, self._data, self.h
         w = self._work[0]
-        q, theta, dq, dtheta, x = w.q, w.theta, w.dq, w.dtheta, w.x
+        q, dq, dtheta, x = w.q, w.dq, w.dtheta, w.x
         p, v_prev, zero, inv_h = self._p, self._v_prev, self._zero, 1.0 / h
         motor_f = self._motor_nonlinear
+        h_inv_b, link_visc, motor_visc = self._h_inv_b, self._link_viscous, self._motor_viscous
+        v_star, f, aba_in, motor = (np.empty(self.n) for _ in range(4))
         for i in range(substeps):
             self._L.dot(x, out=w.tau)
             link = self._link_torque(w, external, t0 + i * h)
-            v_star = 2.0 * dq - v_prev
-            f = link + coriolis(model, data, q, v_star).T.dot(v_star)
-            g = gravity(model, data, q)
-            v_new = h * aba(model, data, q, zero, p * inv_h + f)
-            p += h * (f - g)
-            motor = tau_m - w.tau - self._link_viscous * dq - self._motor_viscous * dtheta
+            np.subtract(dq + dq, v_prev, out=v_star)
+            np.add(link, v_star.dot(coriolis(model, data, q, v_star)), out=f)  # + C(q, v*)^T v*
+            np.multiply(p, inv_h, out=aba_in)
+            aba_in += f
+            v_prev[:] = dq
+            np.multiply(aba(model, data, q, zero, aba_in), h, out=dq)
+            f -= gravity(model, data, q)
+            f *= h
+            p += f
+            np.subtract(tau_m, w.tau, out=motor)
+            motor -= link_visc * v_prev
+            motor -= motor_visc * dtheta
             if motor_f is not None:
                 motor -= motor_f.torque(dtheta)
-            dtheta += self._h_inv_b * motor
-            v_prev[:] = dq
-            dq[:] = v_new
-            q += h * dq
-            theta += h * dtheta
+            motor *= h_inv_b
+            dtheta += motor
+            x[: 2 * self.n] += h * x[2 * self.n :]
 
 
 #: The integrators by name (``simulate(..., integrator=NAME)``).
