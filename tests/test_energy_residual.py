@@ -248,3 +248,16 @@ def test_time_not_after_the_previous_sample_is_refused_and_changes_nothing(when)
         mon.update(float(t), measurement(result, k), np.array(result.tau_m[k - 1]))
 
     _assert_unchanged_by(call, "t")
+
+
+def test_large_finite_values_are_not_refused_as_non_finite():
+    """Finite entries whose sum overflows are still finite: the check must not blame tau_m."""
+    from elasticjoint.monitors.base import check_sample
+    from elasticjoint.sensors import Measurement
+
+    big = np.full(3, 1e308)
+    m = Measurement(0.0, big, big, big, big, big)
+    check_sample(0.0, m, np.zeros(3), 3, None)  # no error
+    bad = Measurement(0.0, big, big, big, big, np.array([1.0, np.nan, 0.0]))
+    with pytest.raises(MeasurementError, match="tau_J"):
+        check_sample(0.0, bad, np.zeros(3), 3, None)

@@ -67,17 +67,9 @@ def _check_fields(measurement: Measurement, tau_m: np.ndarray, n: int) -> None:
             raise MeasurementError(name, value, f"must be an array of shape ({n},), has {shape}")
     if not isinstance(tau_m, np.ndarray) or tau_m.shape != (n,):
         raise MeasurementError("tau_m", tau_m, f"must be an array of shape ({n},)")
-    total = (
-        measurement.q.sum()
-        + measurement.dq.sum()
-        + measurement.theta.sum()
-        + measurement.dtheta.sum()
-        + measurement.tau_J.sum()
-        + tau_m.sum()
-    )
-    if not math.isfinite(total):  # NaN or inf anywhere propagates to the sum
-        for name in _FIELDS:
-            value = getattr(measurement, name)
-            if not np.all(np.isfinite(value)):
-                raise MeasurementError(name, value, "must be finite")
+    for name in _FIELDS:
+        value = getattr(measurement, name)
+        if not np.all(np.isfinite(value)):
+            raise MeasurementError(name, value, "must be finite")
+    if not np.all(np.isfinite(tau_m)):
         raise MeasurementError("tau_m", tau_m, "must be finite")
