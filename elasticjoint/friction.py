@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._checks import parameter_vector
 from .errors import ParameterError
 
 __all__ = ["FrictionModel", "NoFriction", "ViscousFriction", "CoulombViscousFriction"]
@@ -22,23 +23,7 @@ __all__ = ["FrictionModel", "NoFriction", "ViscousFriction", "CoulombViscousFric
 
 def _nonnegative_vector(name: str, value: object, n: int | None = None) -> np.ndarray:
     """Return ``value`` as a read-only float vector whose entries are finite and >= 0."""
-    try:
-        arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(name, value, "must be a number or a sequence of numbers") from exc
-    if arr.ndim != 1:
-        raise ParameterError(name, value, "must be a scalar or a 1-D sequence")
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(name, value, "must be finite")
-    if np.any(arr < 0.0):
-        raise ParameterError(name, value, "must be >= 0")
-    if n is not None:
-        if arr.size == 1:
-            arr = np.full(n, arr[0])
-        elif arr.size != n:
-            raise ParameterError(name, value, f"must have 1 or {n} entries, has {arr.size}")
-    arr.setflags(write=False)
-    return arr
+    return parameter_vector(name, value, n)
 
 
 class FrictionModel(ABC):

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ._checks import parameter_vector
 from .errors import ModelError, ParameterError
 from .friction import FrictionModel, NoFriction, ViscousFriction
 
@@ -54,23 +55,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 def _positive_vector(name: str, value: ArrayLike, n: int, *, strict: bool) -> np.ndarray:
     """Broadcast ``value`` to ``n`` finite entries, > 0 (strict) or >= 0; read-only copy."""
-    try:
-        arr = np.atleast_1d(np.asarray(value, dtype=float)).copy()
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(name, value, "must be a number or a sequence of numbers") from exc
-    if arr.ndim != 1:
-        raise ParameterError(name, value, "must be a scalar or a 1-D sequence")
-    if arr.size == 1:
-        arr = np.full(n, arr[0])
-    elif arr.size != n:
-        raise ParameterError(name, value, f"must have 1 or {n} entries (one per joint), has {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(name, value, "must be finite")
-    if strict and np.any(arr <= 0.0):
-        raise ParameterError(name, value, "must be > 0")
-    if not strict and np.any(arr < 0.0):
-        raise ParameterError(name, value, "must be >= 0")
-    return _readonly(arr)
+    return parameter_vector(name, value, n, strict=strict)
 
 
 @dataclass(frozen=True)

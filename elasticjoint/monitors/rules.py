@@ -117,10 +117,11 @@ def _merge_leaves(rules: Sequence[Rule]) -> tuple[Threshold, ...]:
 
 
 @dataclass(frozen=True)
-class AnyOf(Rule):
-    """True while at least one of the rules is true."""
+class _Combination(Rule):
+    """A rule over several rules, combining their masks with ``_op`` (named ``_word``)."""
 
     rules: tuple[Rule, ...] = field(default_factory=tuple)
+    _word = ""
 
     def __post_init__(self) -> None:
         _check_rules(self.rules)
@@ -128,42 +129,43 @@ class AnyOf(Rule):
 
     @property
     def name(self) -> str:
-        return "any(" + ", ".join(r.name for r in self.rules) + ")"
+        return f"{self._word}(" + ", ".join(r.name for r in self.rules) + ")"
 
     def leaves(self) -> tuple[Threshold, ...]:
         return _merge_leaves(self.rules)
+
+    @staticmethod
+    def _op(a: Any, b: Any) -> Any:
+        raise NotImplementedError
 
     def combine(self, above: Mapping[str, Any]) -> Any:
         values = [r.combine(above) for r in self.rules]
         out = values[0]
         for v in values[1:]:
-            out = out | v
+            out = self._op(out, v)
         return out
 
 
 @dataclass(frozen=True)
-class AllOf(Rule):
+class AnyOf(_Combination):
+    """True while at least one of the rules is true."""
+
+    _word = "any"
+
+    @staticmethod
+    def _op(a: Any, b: Any) -> Any:
+        return a | b
+
+
+@dataclass(frozen=True)
+class AllOf(_Combination):
     """True while every one of the rules is true."""
 
-    rules: tuple[Rule, ...] = field(default_factory=tuple)
+    _word = "all"
 
-    def __post_init__(self) -> None:
-        _check_rules(self.rules)
-        _merge_leaves(self.rules)
-
-    @property
-    def name(self) -> str:
-        return "all(" + ", ".join(r.name for r in self.rules) + ")"
-
-    def leaves(self) -> tuple[Threshold, ...]:
-        return _merge_leaves(self.rules)
-
-    def combine(self, above: Mapping[str, Any]) -> Any:
-        values = [r.combine(above) for r in self.rules]
-        out = values[0]
-        for v in values[1:]:
-            out = out & v
-        return out
+    @staticmethod
+    def _op(a: Any, b: Any) -> Any:
+        return a & b
 
 
 def _check_rules(rules: Any) -> None:
