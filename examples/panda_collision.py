@@ -28,6 +28,7 @@ from elasticjoint.planning import (
     plot_study,
     run_study,
 )
+from elasticjoint.viz import write_replay
 
 OUT = Path(__file__).parent / "output"
 READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])  # Panda "ready" pose
@@ -66,15 +67,8 @@ def main() -> None:
     print(f"wrote {png}")
 
     html = OUT / "panda_collision.html"
-    try:
-        from elasticjoint import viz
-    except ImportError:
-        viz = None
-    if viz is not None and hasattr(viz, "write_replay"):
-        viz.write_replay(run, html, robot=robot, threshold=THRESHOLD)
-        print(f"wrote {html}")
-    else:
-        print("replay not written: this elasticjoint has no viz.write_replay")
+    write_replay(run, html, robot=robot, threshold=THRESHOLD)
+    print(f"wrote {html}")
 
 
 if __name__ == "__main__":

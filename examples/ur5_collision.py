@@ -18,6 +18,7 @@ import numpy as np
 import elasticjoint as ej
 from elasticjoint.contacts import PointForce
 from elasticjoint.planning import joint_trajectory, motor_pd_gains, plot_study, run_study
+from elasticjoint.viz import write_replay
 
 OUT = Path(__file__).parent / "output"
 HOME = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])  # upper arm up, forearm level
@@ -53,15 +54,8 @@ def main() -> None:
     print(f"wrote {png}")
 
     html = OUT / "ur5_collision.html"
-    try:
-        from elasticjoint import viz
-    except ImportError:
-        viz = None
-    if viz is not None and hasattr(viz, "write_replay"):
-        viz.write_replay(run, html, robot=robot, threshold=THRESHOLD)
-        print(f"wrote {html}")
-    else:
-        print("replay not written: this elasticjoint has no viz.write_replay")
+    write_replay(run, html, robot=robot, threshold=THRESHOLD)
+    print(f"wrote {html}")
 
 
 if __name__ == "__main__":
