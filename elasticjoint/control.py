@@ -15,8 +15,8 @@ desired trajectory instead::
     tau_m   = tau_d + K_P (theta_d - theta) + K_D (theta_d' - theta_dot)
 
 ``tau_Jd'`` comes from Pinocchio's RNEA derivatives and the trajectory's third
-derivative; ``theta_d''`` from a central difference of ``theta_d'`` along the
-trajectory. Everything that depends only on time is computed once, for the
+derivative; ``theta_d''`` from a forward difference of ``theta_d'`` along the
+trajectory, inside each smooth piece of it. Everything that depends only on time is computed once, for the
 whole trajectory, when the controller is built.
 """
 
@@ -112,13 +112,12 @@ class MotorPDController:
             tau_jd, dtau_jd = _link_torque_and_rate(robot, trajectory)
             self.theta_d = qd + tau_jd * inv_k
             self.dtheta_d = np.asarray(trajectory.dq) + dtau_jd * inv_k
-            delta = 1e-5 * self.period if self.period > 0 else 1e-6
-            plus = trajectory.sample(np.clip(t + delta, t[0], None))
-            minus = trajectory.sample(np.clip(t - delta, t[0], None))
-            _, dtau_p = _link_torque_and_rate(robot, plus)
-            _, dtau_m = _link_torque_and_rate(robot, minus)
-            dt = np.asarray(plus.t) - np.asarray(minus.t)
-            ddtheta = np.asarray(trajectory.ddq) + (dtau_p - dtau_m) / dt[:, None] * inv_k
+            # forward difference: the trajectory is right-continuous, so t and t + delta lie in
+            # the same smooth piece (a central difference would straddle the report's velocity
+            # jumps at 10 and 20 s, or a quintic's jerk jumps at its waypoints)
+            delta = 1e-4 * self.period
+            _, dtau_p = _link_torque_and_rate(robot, trajectory.sample(t + delta))
+            ddtheta = np.asarray(trajectory.ddq) + (dtau_p - dtau_jd) / delta * inv_k
             self.tau_d = robot.motor_inertia * ddtheta + tau_jd
         for arr in (self.theta_d, self.dtheta_d, self.tau_d):
             arr.setflags(write=False)

@@ -209,3 +209,24 @@ def test_bad_feedforward_and_off_grid_time_are_refused(short_traj):
         with pytest.raises(ParameterError):
             ctrl(t, m)
     ctrl(0.5, m)  # the last grid point is fine
+
+
+def test_full_feedforward_has_no_spikes_at_the_paths_velocity_jumps():
+    """The report's path jumps in velocity at 10 and 20 s: the motor feedforward must stay bounded there.
+
+    The elastic-joint feedforward differs from the gravity law by the inertial terms,
+    at most ~0.19 Nm on this slow path (measured); a difference quotient across a
+    velocity jump would give thousands of Nm.
+    """
+    import elasticjoint as ej
+    from elasticjoint.control import MotorPDController
+    from elasticjoint.trajectory import report_joint_trajectory
+
+    robot = ej.load_robot("elbow3r")
+    traj = report_joint_trajectory(np.arange(30001) * 1e-3, order=3)
+    full = MotorPDController(robot, traj, feedforward="full")
+    gravity = MotorPDController(robot, traj)
+    gap = np.abs(full.tau_d - gravity.tau_d).max(axis=1)
+    assert gap.max() < 0.5
+    for k in (10000, 20000, 30000):
+        assert gap[k] < 0.5
