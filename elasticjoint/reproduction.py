@@ -84,7 +84,8 @@ EXPLANATIONS: dict[str, str] = {
         "This project's torque-noise case takes the elastic energy from the torque sensors, "
         "0.5 tau_J^T K_J^-1 tau_J, where a 1 % noise on ~60 Nm gives ~4 mJ of energy noise and so "
         "a few W of sigma at k_sigma = 900 1/s; the column sigma_encoders repeats the report's "
-        "choice and stays as quiet as the noise-free case."
+        "choice and stays as quiet as the noise-free case. Its 'detections' of D and G are "
+        "noise crossings while those contacts act, not their power (which stays near zero)."
     ),
     "encoder_noise": (
         "With gamma = 0.001 on the encoders, eq. 21 perturbs q and theta by about 1-3 mrad, "
@@ -92,7 +93,8 @@ EXPLANATIONS: dict[str, str] = {
         "energy and the motor work tau_m^T (theta_k - theta_(k-1)) then carry errors of order "
         "0.1 J per sample, which k_sigma = 900 1/s turns into sigma of hundreds of W: the "
         "report's conclusion (encoders are worse than torque sensors) holds, by a wider margin "
-        "than its figure shows."
+        "than its figure shows. With sigma above eps nearly everywhere, its 'detections' of D "
+        "and G say nothing about those contacts."
     ),
     "solver": (
         "The report's Simulink model used a variable-step solver with relative tolerance 1e-3, "
@@ -111,6 +113,8 @@ EXPLANATIONS: dict[str, str] = {
         "crosses eps after about 1.5 s, as in the report."
     ),
 }
+
+_SOURCES = {"encoders": "encoders (theta - q)", "torque": "torque sensors"}
 
 _TOPICS = {
     "ideal": ("solver", "rest", "ramp", "orthogonal"),
@@ -150,7 +154,7 @@ def _case_section(name: str, case: dict[str, Any]) -> list[str]:
         f"Plant friction D_v = {params['plant_friction']:g} Nms/rad; monitor: k_sigma = "
         f"{params['monitor']['gain']:g} 1/s, eps = {params['monitor']['threshold']:g} W, friction "
         f"{params['monitor']['friction']!s}, sign {params['monitor']['friction_sign']}, elastic energy "
-        f"from the {params['monitor']['elastic_energy']}. Contacts detected: "
+        f"from the {_SOURCES.get(params['monitor']['elastic_energy'], params['monitor']['elastic_energy'])}. Contacts detected: "
         f"{case['contacts_detected_count']} ({', '.join(case['contacts_detected']) or 'none'}); "
         f"false positives {_fmt(case['false_positive_time'])} s.",
         "",
