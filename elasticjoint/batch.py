@@ -64,6 +64,7 @@ from .simulation import (
     _resolve_external,
     _rowdot,
     check_rates,
+    divergence_error,
 )
 
 __all__ = ["simulate_batch", "run_scenarios_batch", "default_threads"]
@@ -839,12 +840,7 @@ def simulate_batch(
             x = plant.state
             if not math.isfinite(float(np.einsum("ij,ij->", x, x))) and not np.isfinite(x).all():
                 bad = int(np.flatnonzero(~np.isfinite(x).all(axis=1))[0])
-                raise SimulationError(
-                    f"variant {bad}: the state became non-finite during the control period ending at "
-                    f"t = {t_k + tc:.6g} s (last finite sample at t = {t_k:.6g} s); the plant step {h:g} s "
-                    "may be too large for the stiffness, or the torques too large",
-                    t_k + tc,
-                )
+                raise divergence_error(t_k, tc, h, who=f"variant {bad}: ")
             tau_prev = command
             if bar is not None and k % 100 == 99:
                 bar.update(100)

@@ -60,6 +60,17 @@ class Monitor(Protocol):
     def update(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> Any: ...
 
 
+def divergence_error(t_k: float, control_period: float, plant_step: float, who: str = "") -> SimulationError:
+    """The error for a state that became non-finite in the control period starting at ``t_k``."""
+    end = t_k + control_period
+    return SimulationError(
+        f"{who}the state became non-finite during the control period ending at t = {end:.6g} s "
+        f"(last finite sample at t = {t_k:.6g} s); the plant step {plant_step:g} s may be too large "
+        "for the stiffness, or the torques too large",
+        end,
+    )
+
+
 def check_rates(plant_step: float, control_period: float, duration: float | None = None) -> tuple[int, int]:
     """Check the plant step, control period and duration; return (substeps, periods).
 
@@ -518,12 +529,7 @@ def simulate(
             else:
                 advance(command, substeps, ext_fn, t_k)
             if not math.isfinite(buffer.dot(buffer)) and not np.isfinite(buffer).all():
-                raise SimulationError(
-                    f"the state became non-finite during the control period ending at t = {t_k + tc:.6g} s "
-                    f"(last finite sample at t = {t_k:.6g} s); the plant step {h:g} s may be too large "
-                    "for the stiffness, or the torques too large",
-                    t_k + tc,
-                )
+                raise divergence_error(t_k, tc, h)
             tau_prev = command
             if bar is not None and k % 100 == 99:
                 bar.update(100)
