@@ -192,4 +192,6 @@ def report_contacts(link3: str = "link3", link2: str = "link2", tip: str = "tool
 
 
 def contact_labels(schedule: Sequence[PointForce] | ContactSchedule) -> list[str]:
-    return [c.label or f"{c.link}@{c.start:g}s" for c in schedule]
+    """Each contact's label, or ``c<i>`` (1-based) for one without: the names of its log columns."""
+    return [c.label or f"c{i + 1}" for i, c in enumerate(schedule)]
+

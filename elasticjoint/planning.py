@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .contacts import ContactSchedule, PointForce
+from .contacts import ContactSchedule, PointForce, contact_labels
 from .control import ControlGains, MotorPDController
 from .errors import ParameterError
 from .monitors import EnergyResidual, find_events
@@ -859,10 +859,6 @@ def run_study(
     return result
 
 
-def _labels(schedule: ContactSchedule) -> list[str]:
-    return [c.label or f"c{i + 1}" for i, c in enumerate(schedule)]
-
-
 def contact_detections(
     result: SimulationResult,
     contacts: ContactSchedule | Iterable[PointForce],
@@ -882,7 +878,7 @@ def contact_detections(
     sigma = np.asarray(result.signals[signal])
     power = np.einsum("ij,ij->i", result.dq, result.tau_ext)
     out = []
-    for lab, c in zip(_labels(schedule), schedule, strict=True):
+    for lab, c in zip(contact_labels(schedule), schedule, strict=True):
         window = (t > c.start) & (t <= c.end + settling)
         hits = np.flatnonzero(window & (np.abs(sigma) > threshold))
         out.append({
@@ -934,7 +930,7 @@ def plot_study(
     eps = float(meta.get("threshold", 2.0) if threshold is None else threshold)
     contacts = [PointForce(**{**c, "force": tuple(c["force"]), "offset": tuple(c["offset"])})
                 for c in meta.get("contacts", [])]
-    labels = [c.label or f"c{i + 1}" for i, c in enumerate(contacts)]
+    labels = contact_labels(contacts)
     t = result.t
     cols = result.columns
     fig = Figure(figsize=(10, 8), layout="constrained")

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .contacts import ContactSchedule, report_contacts
+from .contacts import ContactSchedule, contact_labels, report_contacts
 from .control import ControlGains, MotorPDController
 from .errors import ParameterError
 from .friction import ViscousFriction
@@ -504,7 +504,7 @@ def add_log_columns(
     for name, arr in arrays.items():
         for i, ax in enumerate("xyz"):
             cols[f"{name}_{ax}"] = arr[:, i]
-    labels = [c.label or f"c{i + 1}" for i, c in enumerate(bound.schedule.contacts)]
+    labels = contact_labels(bound.schedule)
     if labels:
         points = np.empty((N, len(labels), 3))
         forces = np.empty((N, len(labels), 3))
