@@ -27,16 +27,17 @@ from .contacts import BoundSchedule
 from .errors import ParameterError, SimulationError
 from .integrator import make_integrator
 from .robot import ElasticRobot, State
+from .result import STATE_COLUMNS, SimulationResult, _csv_text, _rowdot  # noqa: F401
 from .sensors import IDEAL_SENSORS, Measurement, SensorModel
 
-__all__ = ["simulate", "SimulationResult", "Monitor", "check_rates", "STATE_COLUMNS"]
+_ndarray = np.ndarray
+_FLOAT = np.dtype(float)
+
+__all__ = ["simulate", "simulate_runs", "RunSpec", "SimulationResult", "Monitor", "check_rates", "STATE_COLUMNS"]
 
 ArrayLike = Any
 Controller = Callable[[float, Measurement], ArrayLike]
 ExternalTorque = Callable[[float, np.ndarray], np.ndarray | None]
-
-#: The per-joint column groups of every log, in order.
-STATE_COLUMNS = ("q", "dq", "theta", "dtheta", "tau_m", "tau_J", "tau_ext")
 
 #: When set, ``simulate`` hands its arguments to this function instead of
 #: simulating (see :mod:`elasticjoint.batch`, which runs many calls in lockstep).
@@ -103,147 +104,6 @@ def check_rates(plant_step: float, control_period: float, duration: float | None
                 "duration", duration, f"must be a whole number of control periods ({control_period!r} s)"
             )
     return substeps, periods
-
-
-@dataclass
-class SimulationResult:
-    """A run: time-stamped arrays sampled at the control rate, and how they were made.
-
-    Attributes:
-        t: sample times [s] (N,).
-        q, dq, theta, dtheta: true state (N, n) [rad], [rad/s].
-        tau_m: motor torque commanded at each sample, applied until the next [Nm] (N, n).
-        tau_J: true elastic joint torque [Nm] (N, n).
-        tau_ext: external joint torque at each sample [Nm] (N, n).
-        energy: true total energy ``E_J`` (eq. 8) [J] (N,).
-        signals: monitor outputs by name, (N,) or (N, k).
-        columns: further logged columns by name, (N,) or (N, k).
-        robot_name, joint_names: the robot.
-        plant_step, control_period: the rates [s].
-        wall_time: seconds the loop took.
-        metadata: how the run was produced (scenario, parameters).
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    theta: np.ndarray
-    dtheta: np.ndarray
-    tau_m: np.ndarray
-    tau_J: np.ndarray
-    tau_ext: np.ndarray
-    energy: np.ndarray
-    robot_name: str
-    joint_names: tuple[str, ...]
-    plant_step: float
-    control_period: float
-    wall_time: float = 0.0
-    signals: dict[str, np.ndarray] = field(default_factory=dict)
-    columns: dict[str, np.ndarray] = field(default_factory=dict)
-    metadata: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def n(self) -> int:
-        return self.q.shape[1]
-
-    @property
-    def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        span = float(self.t[-1] - self.t[0]) if self.t.size else 0.0
-        return span / self.wall_time if self.wall_time > 0 else float("inf")
-
-    def column_arrays(self) -> dict[str, np.ndarray]:
-        """Every log column as a 1-D array, in CSV order."""
-        out: dict[str, np.ndarray] = {"t": self.t}
-        for group in STATE_COLUMNS:
-            arr = getattr(self, group)
-            for i in range(self.n):
-                out[f"{group}_{i + 1}"] = arr[:, i]
-        out["energy"] = self.energy
-        for mapping in (self.signals, self.columns):
-            for name, arr in mapping.items():
-                arr = np.asarray(arr)
-                if arr.ndim == 1:
-                    out[name] = arr
-                else:
-                    for i in range(arr.shape[1]):
-                        out[f"{name}_{i + 1}"] = arr[:, i]
-        return out
-
-    def to_dataframe(self) -> Any:
-        """The log as a pandas DataFrame, one row per sample."""
-        import pandas as pd
-
-        return pd.DataFrame(self.column_arrays())
-
-    def to_csv(self, path: str | Path) -> Path:
-        """Write the log as CSV (columns ``t, q_1..q_n, ..., energy, <signals>``).
-
-        Floats are written with ``%.10g``, NaN as an empty field: the file
-        pandas' ``DataFrame.to_csv(index=False, float_format="%.10g")`` writes
-        (it is used for columns of other types), byte for byte, in a fraction
-        of its time.
-        """
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        text = _csv_text(self.column_arrays())
-        if text is None:
-            self.to_dataframe().to_csv(path, index=False, float_format="%.10g")
-        else:
-            path.write_text(text)
-        return path
-
-    def to_npz(self, path: str | Path) -> Path:
-        """Write the log's columns and metadata as a compressed NPZ file."""
-        import json
-
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        meta = {
-            "robot_name": self.robot_name,
-            "joint_names": list(self.joint_names),
-            "plant_step": self.plant_step,
-            "control_period": self.control_period,
-            "wall_time": self.wall_time,
-            "metadata": self.metadata,
-        }
-        np.savez_compressed(path, **self.column_arrays(), __meta__=np.array(json.dumps(meta, default=str)))
-        return path
-
-
-def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-by-row dot products of (N, n) arrays: the same sums as ``np.dot`` on each row."""
-    return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
-
-
-_ndarray = np.ndarray
-_FLOAT = np.dtype(float)
-_PLAIN_NAME = re.compile(r"^[^,\"\r\n]*$")
-_NAN_FIELD = re.compile(r"(^|,)nan(?=,|$)", re.MULTILINE)
-
-
-def _csv_text(columns: Mapping[str, np.ndarray]) -> str | None:
-    """The CSV text of float and integer columns as pandas writes it; None for anything else."""
-    names = list(columns)
-    if not names or not all(_PLAIN_NAME.match(name) and name.strip() == name and name for name in names):
-        return None
-    formats, lists = [], []
-    for name in names:
-        arr = np.asarray(columns[name])
-        if arr.ndim != 1:
-            return None
-        if arr.dtype == np.float64:
-            formats.append("%.10g")
-        elif arr.dtype.kind in "iu":
-            formats.append("%d")
-        else:
-            return None
-        lists.append(arr.tolist())
-    row = ",".join(formats)
-    lines = [",".join(names)]
-    lines.extend(row % values for values in zip(*lists, strict=True))
-    text = "\n".join(lines) + "\n"
-    return _NAN_FIELD.sub(r"\1", text) if "nan" in text else text
 
 
 def _resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque | None, Any]:
@@ -579,3 +439,84 @@ def simulate(
         metadata=dict(metadata or {}),
         **{name: log[name] for name in STATE_COLUMNS},
     )
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation as data: the arguments of :func:`simulate`.
+
+    A list of specs goes to :func:`simulate_runs`, which steps together the
+    specs that can share a batch (the same Pinocchio model, duration, rates
+    and integrator).
+    """
+
+    robot: ElasticRobot
+    duration: float
+    initial_state: State | None = None
+    controller: Any = None
+    tau_m: Any = None
+    external: Any = None
+    sensors: SensorModel | None = None
+    monitors: Sequence[Any] = ()
+    plant_step: float = 1e-4
+    control_period: float = 1e-3
+    metadata: Mapping[str, Any] | None = None
+    integrator: str = "euler"
+
+    def kwargs(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`simulate` after ``robot`` and ``duration``."""
+        return {
+            "controller": self.controller,
+            "tau_m": self.tau_m,
+            "external": self.external,
+            "sensors": self.sensors,
+            "monitors": self.monitors,
+            "plant_step": self.plant_step,
+            "control_period": self.control_period,
+            "metadata": self.metadata,
+            "integrator": self.integrator,
+        }
+
+
+def simulate_runs(specs: Sequence[RunSpec], *, progress: bool = False) -> list[SimulationResult]:
+    """Simulate a list of :class:`RunSpec`; the results in the order of ``specs``.
+
+    Specs with the same robot model, duration, plant step, control period and
+    integrator run together as one batch; each result equals what
+    :func:`simulate` returns for that spec alone, up to round-off.
+    """
+    from .batch import simulate_batch
+
+    specs = list(specs)
+    for i, s in enumerate(specs):
+        if not isinstance(s, RunSpec):
+            raise ParameterError("specs", f"item {i}: {type(s).__name__}", "must be RunSpec objects")
+    groups: dict[tuple, list[int]] = {}
+    for i, s in enumerate(specs):
+        key = (id(s.robot.model), float(s.duration), float(s.plant_step), float(s.control_period), s.integrator)
+        groups.setdefault(key, []).append(i)
+    results: list[SimulationResult | None] = [None] * len(specs)
+    for (_, duration, h, tc, integrator), idx in groups.items():
+        if len(idx) == 1 or integrator != "euler":
+            for i in idx:
+                s = specs[i]
+                results[i] = simulate(s.robot, s.duration, s.initial_state, progress=progress, **s.kwargs())
+            continue
+        group = [specs[i] for i in idx]
+        out = simulate_batch(
+            [s.robot for s in group],
+            duration,
+            [s.initial_state for s in group],
+            controllers=[s.controller for s in group],
+            tau_m=[s.tau_m for s in group],
+            externals=[s.external for s in group],
+            sensors=[s.sensors for s in group],
+            monitors=[list(s.monitors) for s in group],
+            plant_step=h,
+            control_period=tc,
+            progress=progress,
+            metadata=[s.metadata for s in group],
+        )
+        for i, res in zip(idx, out, strict=True):
+            results[i] = res
+    return results  # type: ignore[return-value]

@@ -21,7 +21,7 @@ import numpy as np
 
 from elasticjoint import ElasticRobot, Measurement, load_robot
 from elasticjoint.scenarios import SCENARIOS, ScenarioRun, run_scenario
-from elasticjoint.simulation import SimulationResult
+from elasticjoint.result import SimulationResult
 
 #: Duration of the shortened noisy / friction runs [s] (phases A, B, part of C).
 SHORT = 7.0

@@ -52,7 +52,7 @@ class ReplayData:
 
 def _columns_of(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], str]:
     """(columns, metadata, description) of a run, a result, a log path or a mapping of columns."""
-    from ..simulation import SimulationResult
+    from ..result import SimulationResult
 
     meta: dict[str, Any] = {}
     result = getattr(source, "result", None)
