@@ -24,9 +24,9 @@ from dataclasses import replace
 
 import numpy as np
 from _common import ROOT, Section, ideal_case
+from elasticjoint.batch import default_threads, run_scenarios_batch, simulate_batch
 
 import elasticjoint as ej
-from elasticjoint.batch import default_threads, run_scenarios_batch, simulate_batch
 from elasticjoint.monitors import EnergyResidual
 from elasticjoint.scenarios import SCENARIOS, expand_cases, run_scenario
 

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from elasticjoint import ElasticRobot, Measurement
-from elasticjoint.simulation import PointForceTorque
+from elasticjoint.contacts import PointForceTorque
 
 
 def rk4_reference(

@@ -78,12 +78,7 @@ def reproduce(
     names = expand_cases(cases or ["all"])
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    if len(names) > 1:  # several cases: simulated together, in lockstep (elasticjoint.batch)
-        from .batch import run_scenarios_batch
-
-        runs = dict(zip(names, run_scenarios_batch(names, progress=progress), strict=True))
-    else:
-        runs = {name: run_scenario(name, progress=progress) for name in names}
+    runs = {name: run_scenario(name, progress=progress) for name in names}
     bar = None
     if progress:
         from tqdm.auto import tqdm

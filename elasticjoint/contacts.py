@@ -9,16 +9,28 @@ point's positional Jacobian from Pinocchio. Forces act on the open interval
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError, ScheduleError
+from .errors import ModelError, ParameterError, ScheduleError
+from .points import LinkPoint, PointSet
 from .robot import ElasticRobot
 
-__all__ = ["PointForce", "ContactSchedule", "BoundSchedule", "PROFILES", "report_contacts", "contact_labels"]
+__all__ = [
+    "PointForce",
+    "ContactSchedule",
+    "BoundSchedule",
+    "PointForceTorque",
+    "ContactTorques",
+    "resolve_external",
+    "PROFILES",
+    "report_contacts",
+    "contact_labels",
+]
 
 #: Time profiles of a point force.
 PROFILES = ("constant", "ramp")
@@ -114,35 +126,31 @@ class ContactSchedule:
 class BoundSchedule:
     """A schedule checked against one robot: ``(t, q) -> tau_ext`` (eq. 19).
 
-    Each contact point becomes an operational frame of a private copy of the
-    Pinocchio model (the link's frame moved by the offset), so that its
-    positional Jacobian is one Pinocchio call.
+    Each contact point is a :class:`~elasticjoint.points.LinkPoint` of one
+    private copy of the Pinocchio model (the link's frame moved by the
+    offset), so that its positional Jacobian is one Pinocchio call.
     """
 
     def __init__(self, schedule: ContactSchedule, robot: ElasticRobot) -> None:
         self.schedule = schedule
         self.robot = robot
-        model = robot.model.copy()
-        ids = []
+        points = PointSet(robot)
         for i, c in enumerate(schedule.contacts):
             try:
-                link_id = robot.frame_id(c.link)
+                points.add(c.link, c.offset, name=f"contact_{i}_{c.label or c.link}")
             except ModelError as exc:
                 raise ScheduleError(f"contact {c.label or c.link!r}: {exc}", c.link) from exc
-            link = model.frames[link_id]
-            placement = link.placement * pin.SE3(np.eye(3), np.asarray(c.offset))
-            frame = pin.Frame(
-                f"contact_{i}_{c.label or c.link}", link.parentJoint, link_id, placement, pin.FrameType.OP_FRAME
-            )
-            ids.append(model.addFrame(frame, False))
-        self._model = model
-        self._data = model.createData()
+        self.points = points
         self._items = tuple(
-            (c.start, c.end, c.profile == "ramp", np.asarray(c.force), fid)
-            for c, fid in zip(schedule.contacts, ids, strict=True)
+            (c.start, c.end, c.profile == "ramp", np.asarray(c.force), p)
+            for c, p in zip(schedule.contacts, points.points, strict=True)
         )
         self._zeros = np.zeros(robot.n)
         self._zeros.setflags(write=False)
+
+    def terms(self) -> tuple[tuple[float, float, bool, np.ndarray, LinkPoint], ...]:
+        """Per contact ``(start, end, is_ramp, force [N], point)``."""
+        return self._items
 
     def active_between(self, t0: float, t1: float) -> bool:
         """True if some contact acts at some time in ``[t0, t1)`` (or at ``t0`` when equal)."""
@@ -153,11 +161,10 @@ class BoundSchedule:
     def __call__(self, t: float, q: np.ndarray) -> np.ndarray:
         """External joint torque ``sum_i J_i(q)^T F_i(t)`` [Nm] at time ``t``."""
         tau = None
-        for start, end, ramp, force, fid in self._items:
+        for start, end, ramp, force, point in self._items:
             if start < t < end:
-                J = pin.computeFrameJacobian(self._model, self._data, q, fid, pin.LOCAL_WORLD_ALIGNED)
                 f = force * ((t - start) / (end - start)) if ramp else force
-                term = f @ J[:3]
+                term = f @ point.jacobian(q)
                 tau = term if tau is None else tau + term
         return self._zeros if tau is None else tau
 
@@ -166,10 +173,292 @@ class BoundSchedule:
 
         A contact that is not acting has zero force (its point is still given).
         """
-        pin.framesForwardKinematics(self._model, self._data, q)
-        points = np.array([self._data.oMf[item[4]].translation for item in self._items]).reshape(-1, 3)
+        points = self.points.positions(q)
         forces = np.array([c.value(t) for c in self.schedule.contacts]).reshape(-1, 3)
         return points, forces
+
+
+class PointForceTorque:
+    """The joint torque of one run's contact schedule, arranged for the plant loop.
+
+    The same numbers as :class:`BoundSchedule` (its points, the same
+    operations), arranged so that a plant step pays only for the contacts
+    that can act: :meth:`for_period` returns, for a control period, a
+    function of ``(t, q)`` over just those contacts, or None when none can act.
+
+    Args:
+        schedule: a :class:`BoundSchedule`, or a :class:`ContactSchedule` with ``robot``.
+        robot: the robot to bind a schedule to.
+    """
+
+    def __init__(self, schedule: BoundSchedule | ContactSchedule, robot: ElasticRobot | None = None) -> None:
+        if not isinstance(schedule, BoundSchedule):
+            if robot is None:
+                raise ParameterError("robot", None, "is needed to bind a ContactSchedule")
+            schedule = schedule.bind(robot)
+        self.contacts = tuple(schedule.schedule)
+        self.model, self.data = schedule.points.model, schedule.points.data
+        self.items = tuple((s, e, ramp, f, p.frame_id) for s, e, ramp, f, p in schedule.terms())
+        self.zeros = np.zeros(schedule.robot.n)
+        self.zeros.setflags(write=False)
+        self._functions: dict[tuple[int, ...], Callable[[float, np.ndarray], np.ndarray]] = {}
+
+    def active_between(self, t0: float, t1: float) -> bool:
+        """True if some contact acts at some time in ``[t0, t1)`` (or at ``t0`` when equal)."""
+        if t1 <= t0:
+            return any(start < t0 < end for start, end, *_ in self.items)
+        return any(start < t1 and end > t0 for start, end, *_ in self.items)
+
+    def __call__(self, t: float, q: np.ndarray) -> np.ndarray:
+        """External joint torque [Nm] at time ``t`` and link position ``q``."""
+        return self._function(tuple(range(len(self.items))))(t, q)
+
+    def for_period(self, t0: float, t1: float) -> Callable[[float, np.ndarray], np.ndarray] | None:
+        """``(t, q) -> tau_ext`` over the contacts acting somewhere in ``[t0, t1)``, or None."""
+        key = tuple(i for i, it in enumerate(self.items) if it[0] < t1 and it[1] > t0)
+        return self._function(key) if key else None
+
+    def periods(self, times: np.ndarray, period: float) -> list[Callable[[float, np.ndarray], np.ndarray] | None]:
+        """:meth:`for_period` for every period ``[t_k, t_k + period)`` of the sample times."""
+        times = np.asarray(times, dtype=float)
+        if not self.items:
+            return [None] * times.size
+        acting = np.stack([(start < times + period) & (end > times) for start, end, *_ in self.items], axis=1)
+        out: list[Callable[[float, np.ndarray], np.ndarray] | None] = []
+        for row in acting.tolist():
+            key = tuple(i for i, on in enumerate(row) if on)
+            out.append(self._function(key) if key else None)
+        return out
+
+    def _function(self, key: tuple[int, ...]) -> Callable[[float, np.ndarray], np.ndarray]:
+        fn = self._functions.get(key)
+        if fn is None:
+            fn = self._functions[key] = self._make(tuple(self.items[i] for i in key))
+        return fn
+
+    def _make(self, items: tuple) -> Callable[[float, np.ndarray], np.ndarray]:
+        model, data, zeros = self.model, self.data, self.zeros
+        jacobian, frame = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        if len(items) == 1:
+            start, end, ramp, force, fid = items[0]
+            if not ramp:
+
+                def constant(t: float, q: np.ndarray) -> np.ndarray:
+                    if start < t < end:
+                        return force.dot(jacobian(model, data, q, fid, frame)[:3])
+                    return zeros
+
+                return constant
+            span = end - start
+
+            def ramped(t: float, q: np.ndarray) -> np.ndarray:
+                if start < t < end:
+                    return (force * ((t - start) / span)).dot(jacobian(model, data, q, fid, frame)[:3])
+                return zeros
+
+            return ramped
+
+        def several(t: float, q: np.ndarray) -> np.ndarray:
+            tau = None
+            for start, end, ramp, force, fid in items:
+                if start < t < end:
+                    J = jacobian(model, data, q, fid, frame)
+                    f = force * ((t - start) / (end - start)) if ramp else force
+                    term = f.dot(J[:3])
+                    tau = term if tau is None else tau + term
+            return zeros if tau is None else tau
+
+        return several
+
+
+class _PointMassTorque:
+    """``J_p(q)^T F`` for a batch of ``q``: the generalized gravity of a unit point mass at ``p``, gravity ``-F``.
+
+    One ``rneaInParallel`` call gives it for every variant (Pinocchio has no batched Jacobian).
+    """
+
+    def __init__(self, robot: ElasticRobot, link: str, offset: Sequence[float], force: np.ndarray, threads: int):
+        model = robot.model.copy()
+        frame = model.frames[robot.frame_id(link)]
+        point = frame.placement.act(np.asarray(offset, dtype=float))  # in the parent joint's frame
+        for j in range(model.njoints):
+            model.inertias[j] = pin.Inertia.Zero()
+        model.inertias[frame.parentJoint] = pin.Inertia(1.0, point, np.zeros((3, 3)))
+        model.gravity = pin.Motion(-np.asarray(force, dtype=float), np.zeros(3))
+        self.pool = pin.ModelPool(model, max(threads, 1))
+        self.threads = threads
+
+    def __call__(self, q: np.ndarray, out: np.ndarray, zeros: np.ndarray) -> None:
+        """Write ``J^T F`` for the rows of ``q`` (m, n) into ``out`` (m, n), C-contiguous."""
+        pin.rneaInParallel(self.threads, self.pool, q.T, zeros.T, zeros.T, out.T)
+
+
+ExternalTorque = Callable[[float, np.ndarray], np.ndarray]
+
+
+def resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque | None, Any]:
+    """``simulate``'s ``external`` as (callable ``(t, q) -> tau_ext`` or None, activity test or None).
+
+    Raises:
+        ParameterError: a constant that is not ``n`` finite torques.
+    """
+    if external is None:
+        return None, None
+    if hasattr(external, "bind"):
+        external = external.bind(robot)
+    active = getattr(external, "active_between", None)
+    if callable(external):
+        return external, active
+    const = np.asarray(external, dtype=float)
+    if const.shape != (robot.n,) or not np.all(np.isfinite(const)):
+        raise ParameterError("external", external, f"must be a callable or {robot.n} finite torques [Nm]")
+    return (lambda t, q: const), None
+
+
+class ContactTorques:
+    """The external joint torques of ``V`` variants, as one stage of the simulation loop.
+
+    Args:
+        externals: each variant's ``external`` argument of ``simulate`` (None, a
+            constant, a callable ``(t, q) -> tau_ext``, a schedule to bind).
+        robots: each variant's robot.
+        threads: threads of Pinocchio's parallel RNEA (batches).
+
+    A contact schedule is evaluated for one variant with its points'
+    Jacobians (:class:`PointForceTorque`), for several variants sharing a
+    schedule with one batched RNEA per acting contact; any other callable is
+    called variant by variant, with that variant's ``(n,)`` link position.
+    """
+
+    def __init__(self, externals: Sequence[Any], robots: Sequence[ElasticRobot], threads: int = 1) -> None:
+        self.V, self.n = len(robots), robots[0].n
+        resolved = [resolve_external(e, r) for e, r in zip(externals, robots, strict=True)]
+        self.single = self.V == 1
+        self.any = any(fn is not None for fn, _ in resolved)
+        self._zeros = np.zeros((self.V, self.n))
+        self._extra = np.zeros((self.V, self.n))
+        self._out = np.zeros((self.V, self.n))
+        if self.single:
+            fn, active = resolved[0]
+            self._fast = PointForceTorque(fn) if isinstance(fn, BoundSchedule) else None
+            self._fn, self._active = fn, active
+            return
+        groups: dict[tuple, list[int]] = {}
+        self.generic: list[tuple[int, ExternalTorque, Any]] = []
+        for i, (fn, active) in enumerate(resolved):
+            if fn is None:
+                continue
+            if isinstance(fn, BoundSchedule):
+                groups.setdefault(tuple(fn.schedule.contacts), []).append(i)
+            else:
+                self.generic.append((i, fn, active))
+        cache: dict[tuple, _PointMassTorque] = {}
+        self.groups = []
+        for contacts, rows in groups.items():
+            terms = []
+            for c in contacts:
+                key = (c.link, c.offset, c.force)
+                if key not in cache:
+                    cache[key] = _PointMassTorque(robots[rows[0]], c.link, c.offset, np.asarray(c.force), threads)
+                terms.append((c.start, c.end, c.profile == "ramp", cache[key]))
+            idx = None if len(rows) == self.V else np.array(rows)
+            m = len(rows)
+            self.groups.append((idx, terms, np.zeros((m, self.n)), np.zeros((m, self.n)), np.zeros((m, self.n))))
+
+    # ----------------------------------------------------------- one variant
+    def _single_period(self, t0: float, t1: float) -> ExternalTorque | None:
+        if self._fast is not None:
+            return self._fast.for_period(t0, t1)
+        fn, active = self._fn, self._active
+        if fn is None or (active is not None and not active(t0, t1)):
+            return None
+        return fn
+
+    # -------------------------------------------------------------- the stage
+    def period(self, t0: float, t1: float) -> ExternalTorque | None:
+        """``(t, q) -> tau_ext`` over what may act in ``[t0, t1)``, or None when nothing can.
+
+        One variant: ``q`` and the result are (n,); a batch: (V, n).
+        """
+        if not self.any:
+            return None
+        if self.single:
+            return self._single_period(t0, t1)
+        acting = [
+            (idx, [tm for tm in terms if tm[0] < t1 and tm[1] > t0], acc, term, zeros)
+            for idx, terms, acc, term, zeros in self.groups
+        ]
+        acting = [g for g in acting if g[1]]
+        generic = [(i, fn) for i, fn, active in self.generic if active is None or active(t0, t1)]
+        if not acting and not generic:
+            return None
+        out = self._out
+        if len(acting) == 1 and acting[0][0] is None and not generic:  # one schedule for every variant
+            only = acting[0][1]
+            extra, zeros = self._extra, self._zeros
+
+            def evaluate_only(t: float, q: np.ndarray) -> np.ndarray:
+                first = True
+                for start, end, ramp, torque in only:
+                    if start < t < end:
+                        target = out if first else extra
+                        torque(q, target, zeros)
+                        if ramp:
+                            target *= (t - start) / (end - start)
+                        if not first:
+                            np.add(out, target, out=out)
+                        first = False
+                if first:
+                    out[...] = 0.0
+                return out
+
+            return evaluate_only
+
+        def evaluate(t: float, q: np.ndarray) -> np.ndarray:
+            out[...] = 0.0
+            for idx, terms, acc, term, zeros in acting:
+                self._group(t, q, idx, terms, acc, term, zeros, out)
+            for i, fn in generic:
+                out[i] = fn(t, q[i].copy())
+            return out
+
+        return evaluate
+
+    def at_sample(self, t: float, q: np.ndarray) -> np.ndarray | None:
+        """The logged ``tau_ext`` at a control instant (a contact acting at ``t`` itself), or None for zero."""
+        if not self.any:
+            return None
+        if self.single:
+            if self._fast is not None:
+                return self._fast(t, q) if self._fast.active_between(t, t) else None
+            fn, active = self._fn, self._active
+            return fn(t, q) if active is None or active(t, t) else None
+        out = np.zeros((self.V, self.n))
+        for idx, terms, acc, term, zeros in self.groups:
+            self._group(t, q, idx, terms, acc, term, zeros, out)
+        for i, fn, active in self.generic:
+            if active is None or active(t, t):
+                out[i] = fn(t, q[i].copy())
+        return out
+
+    @staticmethod
+    def _group(t, q, idx, terms, acc, term, zeros, out) -> None:  # noqa: ANN001
+        first = True
+        for start, end, ramp, torque in terms:
+            if start < t < end:
+                torque(q if idx is None else q[idx], term, zeros)
+                if ramp:
+                    term *= (t - start) / (end - start)
+                if first:
+                    acc[...] = term
+                    first = False
+                else:
+                    acc += term
+        if not first:
+            if idx is None:
+                out += acc
+            else:
+                out[idx] += acc
 
 
 def report_contacts(link3: str = "link3", link2: str = "link2", tip: str = "tool_tip") -> ContactSchedule:

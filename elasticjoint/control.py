@@ -22,17 +22,19 @@ whole trajectory, when the controller is built.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import ParameterError
+from .errors import ParameterError, SimulationError
 from .robot import ElasticRobot
 from .sensors import Measurement
 
-__all__ = ["ControlGains", "MotorPDController", "FEEDFORWARD_MODES"]
+__all__ = ["ControlGains", "MotorPDController", "ControlStage", "FEEDFORWARD_MODES", "as_torque", "measurement_row"]
 
 FEEDFORWARD_MODES = ("gravity", "full")
 
@@ -154,3 +156,139 @@ def _link_torque_and_rate(robot: ElasticRobot, traj: Any) -> tuple[np.ndarray, n
         M = np.triu(M) + np.triu(M, 1).T
         rate[i] = dtau_dq @ dq[i] + dtau_dv @ ddq[i] + M @ d3q[i]
     return tau, rate
+
+
+def _same_pd(a: MotorPDController, b: MotorPDController) -> bool:
+    """The same law: the same gains and tables (so the same command for the same measurement)."""
+    return a is b or (
+        a.t0 == b.t0
+        and a.period == b.period
+        and np.array_equal(a.kp, b.kp)
+        and np.array_equal(a.kd, b.kd)
+        and np.array_equal(a.tau_d, b.tau_d)
+        and np.array_equal(a.theta_d, b.theta_d)
+        and np.array_equal(a.dtheta_d, b.dtheta_d)
+    )
+
+
+class _StackedPD:
+    """Several :class:`MotorPDController` laws evaluated together on (m, n) measurements."""
+
+    def __init__(self, controllers: Sequence[MotorPDController]) -> None:
+        uniq: list[MotorPDController] = []
+        which = []
+        for c in controllers:
+            for j, u in enumerate(uniq):
+                if _same_pd(u, c):
+                    which.append(j)
+                    break
+            else:
+                uniq.append(c)
+                which.append(len(uniq) - 1)
+        self.laws = uniq
+        self.which = np.array(which, dtype=int)
+        self.kp = np.stack([u.kp for u in uniq])[self.which]
+        self.kd = np.stack([u.kd for u in uniq])[self.which]
+        self.tau_d = np.stack([u.tau_d for u in uniq])  # (U, T, n)
+        self.theta_d = np.stack([u.theta_d for u in uniq])
+        self.dtheta_d = np.stack([u.dtheta_d for u in uniq])
+
+    def __call__(self, t: float, theta: np.ndarray, dtheta: np.ndarray) -> np.ndarray:
+        ks = [u.index(t) for u in self.laws]  # validates t, as each controller would
+        if len(ks) == 1:
+            k = ks[0]
+            tau_d, theta_d, dtheta_d = self.tau_d[0, k], self.theta_d[0, k], self.dtheta_d[0, k]
+        else:
+            u = np.arange(len(ks))
+            tau_d = self.tau_d[u, ks][self.which]
+            theta_d = self.theta_d[u, ks][self.which]
+            dtheta_d = self.dtheta_d[u, ks][self.which]
+        return tau_d + self.kp * (theta_d - theta) + self.kd * (dtheta_d - dtheta)
+
+
+class ControlStage:
+    """The motor commands of ``V`` variants: one stage of the simulation loop.
+
+    Args:
+        controllers: per variant, ``controller(t, measurement) -> tau_m`` or None.
+        constants: per variant, the constant torque [Nm] (n,) used where there is no controller.
+        n: joints.
+
+    One variant's controller is called with its (n,) measurement. In a batch,
+    the variants driven by :class:`MotorPDController` laws are evaluated
+    together on (m, n) arrays (the same operations, row by row); any other
+    controller is called variant by variant with its own row of the measurement.
+    Every command is checked: shape (n,) and finite.
+    """
+
+    def __init__(self, controllers: Sequence[Any], constants: Sequence[np.ndarray], n: int) -> None:
+        self.V, self.n = len(controllers), n
+        self.controllers = list(controllers)
+        self.constant = np.array([np.zeros(n) if c is None else c for c in constants], dtype=float).reshape(-1, n)
+        pd_rows = [i for i, c in enumerate(controllers) if isinstance(c, MotorPDController)]
+        self.pd_rows = np.array(pd_rows, dtype=int)
+        self.pd_all = len(pd_rows) == self.V
+        self.pd = _StackedPD([controllers[i] for i in pd_rows]) if pd_rows and self.V > 1 else None
+        self.generic = [i for i, c in enumerate(controllers) if c is not None and i not in set(pd_rows)]
+
+    def reset(self) -> None:
+        """Reset every controller that has a ``reset()`` method."""
+        for c in self.controllers:
+            reset = getattr(c, "reset", None)
+            if callable(reset):
+                reset()
+
+    def command(self, t: float, measurement: Measurement) -> np.ndarray:
+        """The commands at ``t``: (n,) for one variant, (V, n) for a batch.
+
+        Raises:
+            SimulationError: a controller returned something other than n finite torques.
+        """
+        if self.V == 1:
+            c = self.controllers[0]
+            if c is None:
+                return self.constant[0]
+            cmd = c(t, measurement)
+            if (
+                type(cmd) is not np.ndarray
+                or cmd.dtype != np.float64
+                or cmd.shape != (self.n,)
+                or not math.isfinite(cmd.dot(cmd))
+            ):
+                cmd = as_torque(cmd, self.n, "the controller", t)
+            return cmd
+        out = self.constant.copy()
+        if self.pd is not None:
+            if self.pd_all:
+                out = self.pd(t, measurement.theta, measurement.dtheta)
+            else:
+                r = self.pd_rows
+                out[r] = self.pd(t, measurement.theta[r], measurement.dtheta[r])
+        for i in self.generic:
+            out[i] = as_torque(self.controllers[i](t, measurement_row(measurement, i)), self.n, "the controller", t)
+        if not math.isfinite(float(np.einsum("ij,ij->", out, out))) and not np.isfinite(out).all():
+            bad = int(np.flatnonzero(~np.isfinite(out).all(axis=1))[0])
+            raise SimulationError(f"variant {bad}: the controller returned a non-finite torque {out[bad]!r}", t)
+        return out
+
+
+def measurement_row(m: Measurement, i: int) -> Measurement:
+    """Row ``i`` of a batch's measurement, as one run's (copies)."""
+    return Measurement(
+        t=m.t, q=m.q[i].copy(), dq=m.dq[i].copy(), theta=m.theta[i].copy(), dtheta=m.dtheta[i].copy(),
+        tau_J=m.tau_J[i].copy(),
+    )
+
+
+def as_torque(value: Any, n: int, what: str, t: float) -> np.ndarray:
+    """``value`` as n finite torques [Nm]; SimulationError naming ``what`` and ``t`` otherwise."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SimulationError(f"{what} returned {value!r}, not {n} torques [Nm]", t) from exc
+    if arr.shape != (n,):
+        raise SimulationError(f"{what} returned shape {arr.shape}, expected ({n},): {value!r}", t)
+    # one dot product is finite exactly when every entry is (or it overflowed: check again)
+    if not math.isfinite(arr.dot(arr)) and not np.all(np.isfinite(arr)):
+        raise SimulationError(f"{what} returned a non-finite torque {arr!r}", t)
+    return arr

@@ -43,7 +43,8 @@ another order: about 1e-16 relative per step).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -66,16 +67,25 @@ def _split_friction(model: FrictionModel, n: int) -> tuple[np.ndarray, FrictionM
     return np.zeros(n), model
 
 
-class _WorkVector:
-    """One work vector ``z`` and named views of its slots (see the module docstring).
+def _first(models: Sequence[FrictionModel | None]) -> FrictionModel | None:
+    """The first variant's nonlinear model, or None when no variant has one."""
+    return next((m for m in models if m is not None), None) if any(m is not None for m in models) else None
 
-    Layout ``[q, theta, dq, dtheta | tau | (x_start) | q_ddot | tau_m | (f)]``:
+
+class _WorkVector:
+    """The work vectors ``z`` of ``V`` variants, rows of one array, and named views of their slots.
+
+    Layout of a row ``[q, theta, dq, dtheta | tau | (x_start) | q_ddot | tau_m | (f)]``:
     ``x_start`` (a copy of the state at the start of the step) only for
     :class:`StormerVerlet`, ``f`` only with a nonlinear motor friction model.
     A step matrix writes the leading slots ``[x, tau(, x_start)]`` (``target``).
+    Upper-case names are the (V, .) views of every variant; lower-case names the
+    1-D views of the first row (the kernels of a single run use them); the
+    ``...T`` views are the (n, V) blocks Pinocchio's parallel algorithms read
+    and write in place.
     """
 
-    def __init__(self, n: int, nonlinear_motor_friction: bool, start_copy: bool = False) -> None:
+    def __init__(self, V: int, n: int, nonlinear_motor_friction: bool, start_copy: bool = False) -> None:
         self.n = n
         self.i_tau = 4 * n
         self.i_start = 5 * n if start_copy else None
@@ -83,8 +93,18 @@ class _WorkVector:
         self.i_tau_m = self.i_ddq + n
         self.i_f = self.i_tau_m + n if nonlinear_motor_friction else None
         width = self.i_tau_m + (2 if nonlinear_motor_friction else 1) * n
-        self.z = z = np.zeros(width)
-        self.x = z[: 4 * n]
+        self.Z = Z = np.zeros((V, width))
+        self.X = Z[:, : 4 * n]
+        self.Q, self.TH, self.DQ, self.DTH = Z[:, :n], Z[:, n : 2 * n], Z[:, 2 * n : 3 * n], Z[:, 3 * n : 4 * n]
+        self.TAU = Z[:, self.i_tau : self.i_tau + n]
+        self.DDQ = Z[:, self.i_ddq : self.i_ddq + n]
+        self.TAU_M = Z[:, self.i_tau_m : self.i_tau_m + n]
+        self.F = None if self.i_f is None else Z[:, self.i_f : self.i_f + n]
+        self.STATE_AND_TORQUE = Z[:, : 5 * n]
+        self.TARGET = Z[:, : self.i_ddq]
+        self.QT, self.DQT, self.TAUT, self.DDQT = self.Q.T, self.DQ.T, self.TAU.T, self.DDQ.T
+        z = Z[0]
+        self.z, self.x = z, z[: 4 * n]
         self.q, self.theta, self.dq, self.dtheta = z[:n], z[n : 2 * n], z[2 * n : 3 * n], z[3 * n : 4 * n]
         self.tau = z[self.i_tau : self.i_tau + n]
         self.ddq = z[self.i_ddq : self.i_ddq + n]
@@ -112,47 +132,102 @@ class SemiImplicitEuler:
     #: Order of the global error.
     order = 1
 
-    def __init__(self, robot: ElasticRobot, step: float = 1e-4) -> None:
+    def __init__(
+        self, robot: ElasticRobot | Sequence[ElasticRobot], step: float = 1e-4, *, threads: int | None = None
+    ) -> None:
         h = float(step)
         if not np.isfinite(h) or h <= 0.0:
             raise ParameterError("plant_step", step, "must be a positive number of seconds")
-        self.robot = robot
+        single = isinstance(robot, ElasticRobot)
+        robots = [robot] if single else list(robot)
+        if not robots or not all(isinstance(r, ElasticRobot) for r in robots):
+            raise ParameterError("robot", robot, "must be an ElasticRobot or a non-empty sequence of them")
+        model = robots[0].model
+        for i, r in enumerate(robots):
+            if r.model is not model and r.model != model:
+                raise ParameterError(
+                    "robot", i, "every variant must share one Pinocchio model (kinematics, inertias, gravity)"
+                )
+        self.robot = robots[0]
+        self.robots = tuple(robots)
+        self.V = V = len(robots)
         self.h = h
-        n = robot.n
+        n = self.robot.n
         self.n = n
-        self._model = robot.model
-        self._data = robot.model.createData()
+        self._model = model
+        self._data = model.createData()
+        self.threads = (1 if V < 32 else max(1, os.cpu_count() or 1)) if threads is None else int(threads)
+        self._pool = pin.ModelPool(model, max(self.threads, 1)) if V > 1 else None
+        # per variant: the motor layer's linear maps and the nonlinear friction models
+        split_motor = [_split_friction(r.motor_friction, n) for r in robots]
+        split_link = [_split_friction(r.link_friction, n) for r in robots]
+        self._motor_nonlinear_v = [m for _, m in split_motor]
+        self._link_nonlinear_v = [m for _, m in split_link]
+        self._motor_nonlinear = _first(self._motor_nonlinear_v)
+        self._link_nonlinear = _first(self._link_nonlinear_v)
+        self._motor_viscous_v = np.stack([c for c, _ in split_motor])
+        self._link_viscous_v = np.stack([c for c, _ in split_link])
+        self._motor_viscous, self._link_viscous = self._motor_viscous_v[0], self._link_viscous_v[0]
+        nonlinear_motor = self._motor_nonlinear is not None
+        self._work = [_WorkVector(V, n, nonlinear_motor, start_copy=self.order == 2) for _ in range(2)]
+        w = self._work[0]
+        self._width = w.Z.shape[1]
+        self._inv_b_v = np.stack([1.0 / r.motor_inertia for r in robots])
+        self._inv_b = self._inv_b_v[0]
+        maps = [self._linear_maps(r, mv, lv) for r, mv, lv in zip(robots, self._motor_viscous_v, self._link_viscous_v, strict=True)]
+        self._stiffness_maps = np.stack([m[0] for m in maps])  # (V, n, 2n)
+        self._L_v = np.stack([m[1] for m in maps])  # (V, n, 4n)
+        self._A_v = [m[2] for m in maps]
+        self._stiffness_map, self._L, self._motor_acceleration = maps[0]
+        matrices = [self._step_matrices(self._L_v[v], self._A_v[v]) for v in range(V)]
+        self._P_v = [m[0] for m in matrices]
+        self._P = self._P_v[0]
+        self._P_drift_v = [m[1] for m in matrices]
+        self._P_drift = self._P_drift_v[0]
+        self._shared = all(np.array_equal(P, self._P) for P in self._P_v) and all(
+            np.array_equal(P, self._P_drift) for P in self._P_drift_v if P is not None
+        )
+        self._PT = np.ascontiguousarray(self._P.T)
+        self._Pb = None if self._shared else np.stack(self._P_v)
+        if self._P_drift is not None:
+            self._P_driftT = np.ascontiguousarray(self._P_drift.T)
+            self._P_drift_b = None if self._shared else np.stack(self._P_drift_v)
+        #: ``[q, theta, dq, dtheta]`` per variant (V, 4n), updated in place by :meth:`advance`.
+        self.states = w.X
+        self.Q, self.TH, self.DQ, self.DTH = w.Q, w.TH, w.DQ, w.DTH
+        self._single = single
+        if single:  # one robot: (4n,) and (n,) views, as a single run uses them
+            self.buffer = w.X[0]
+            self.q, self.theta, self.dq, self.dtheta = w.Q[0], w.TH[0], w.DQ[0], w.DTH[0]
+        else:
+            self.buffer = w.X
+            self.q, self.theta, self.dq, self.dtheta = w.Q, w.TH, w.DQ, w.DTH
+        self._pos = w.X[0, : 2 * n]
+        self._tau_in = np.zeros(n)
+        self._tau_in_v = np.zeros((V, n))
+
+    def _linear_maps(
+        self, robot: ElasticRobot, motor_viscous: np.ndarray, link_viscous: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(``tau_J`` map (n, 2n), link torque map ``L`` (n, 4n), motor acceleration ``A`` (n, width))."""
+        n, w = self.n, self._work[0]
         K = robot.joint_stiffness
         # tau_J = K (theta - q) as one product with the position half of the buffer
-        self._stiffness_map = np.hstack([-np.diag(K), np.diag(K)])
-        self._inv_b = 1.0 / robot.motor_inertia
-        motor_viscous, self._motor_nonlinear = _split_friction(robot.motor_friction, n)
-        link_viscous, self._link_nonlinear = _split_friction(robot.link_friction, n)
-        self._motor_viscous, self._link_viscous = motor_viscous, link_viscous
-        self._work = [
-            _WorkVector(n, self._motor_nonlinear is not None, start_copy=self.order == 2) for _ in range(2)
-        ]
-        w = self._work[0]
-        self._width = w.z.size
+        stiffness_map = np.hstack([-np.diag(K), np.diag(K)])
         damping = robot.joint_damping
         # link torque, linear part: tau = L x
-        self._L = np.hstack([np.diag(-K), np.diag(K), np.diag(-(damping + link_viscous)), np.diag(damping)])
+        L = np.hstack([np.diag(-K), np.diag(K), np.diag(-(damping + link_viscous)), np.diag(damping)])
         # motor acceleration: B theta_ddot = tau_m - K (theta - q) - D_J (dtheta - dq) - D_v dtheta - f
         #                                  = tau_m - tau - D_q dq - D_v dtheta - f,   theta_ddot = A z
         A = np.zeros((n, self._width))
-        Bi = np.diag(self._inv_b)
+        Bi = np.diag(1.0 / robot.motor_inertia)
         A[:, w.i_tau : w.i_tau + n] = -Bi
         A[:, 2 * n : 3 * n] = -Bi * link_viscous
         A[:, 3 * n : 4 * n] = -Bi * motor_viscous
         A[:, w.i_tau_m : w.i_tau_m + n] = Bi
         if w.i_f is not None:
             A[:, w.i_f : w.i_f + n] = -Bi
-        self._motor_acceleration = A
-        self._build_step_matrices()
-        self.buffer = w.x
-        self._pos = self.buffer[: 2 * n]
-        self.q, self.theta, self.dq, self.dtheta = w.q, w.theta, w.dq, w.dtheta
-        self._tau_in = np.zeros(n)
+        return stiffness_map, L, A
 
     def _select(self, offset: int) -> np.ndarray:
         """The (n, width) matrix that picks the n entries of ``z`` from ``offset`` on."""
@@ -161,12 +236,14 @@ class SemiImplicitEuler:
         m[:, offset : offset + n] = np.eye(n)
         return m
 
-    def _with_torque_rows(self, X: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _with_torque_rows(X: np.ndarray, L: np.ndarray) -> np.ndarray:
         """``[X; L X]``: a map to the next state, extended with the next state's link torque."""
-        return np.ascontiguousarray(np.vstack([X, self._L @ X]))
+        return np.ascontiguousarray(np.vstack([X, L @ X]))
 
-    def _build_step_matrices(self) -> None:
-        n, h, A = self.n, self.h, self._motor_acceleration
+    def _step_matrices(self, L: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """(the step matrix ``P``, None): one variant's map ``[x', tau'] = P z``."""
+        n, h = self.n, self.h
         Q, T, V, W = (self._select(b * n) for b in range(4))
         D = self._select(self._work[0].i_ddq)
         X = np.vstack(
@@ -177,31 +254,36 @@ class SemiImplicitEuler:
                 W + h * A,  # dtheta' = dtheta + h theta_ddot
             ]
         )
-        self._P = self._with_torque_rows(X)
+        return self._with_torque_rows(X, L), None
 
     # ---------------------------------------------------------------- state
-    def set_state(self, state: State) -> None:
-        """Copy ``state`` into the buffer."""
-        self.q[:] = state.q
-        self.dq[:] = state.dq
-        self.theta[:] = state.theta
-        self.dtheta[:] = state.dtheta
+    def set_state(self, state: State | Sequence[State]) -> None:
+        """Copy ``state`` (one per variant for a batch) into the buffer."""
+        states = [state] if isinstance(state, State) else list(state)
+        if len(states) != self.V:
+            raise ParameterError("state", f"{len(states)} states", f"must give one state per variant ({self.V})")
+        for v, s in enumerate(states):
+            self.Q[v], self.DQ[v], self.TH[v], self.DTH[v] = s.q, s.dq, s.theta, s.dtheta
 
     def get_state(self) -> State:
-        """A copy of the current state."""
-        return State(self.q.copy(), self.dq.copy(), self.theta.copy(), self.dtheta.copy())
+        """A copy of the current state (of the first variant)."""
+        w = self._work[0]
+        return State(w.q.copy(), w.dq.copy(), w.theta.copy(), w.dtheta.copy())
 
     def joint_torque(self) -> np.ndarray:
-        """``tau_J = K_J (theta - q)`` at the current state (new array) [Nm]."""
-        return self._stiffness_map.dot(self._pos)
+        """``tau_J = K_J (theta - q)`` at the current state (new array) [Nm]: (n,) for one robot, else (V, n)."""
+        if self.V == 1:
+            tau = self._stiffness_map.dot(self._pos)
+            return tau if self._single else tau[None, :]
+        return np.matmul(self._stiffness_maps, self._work[0].X[:, : 2 * self.n, None])[:, :, 0]
 
     # ----------------------------------------------------------------- step
     def step(self, tau_m: np.ndarray, tau_ext: np.ndarray | None = None) -> None:
         """Advance the buffer by one plant step with motor torque ``tau_m`` [Nm].
 
         Args:
-            tau_m: motor torque over the step (n,).
-            tau_ext: external joint torque over the step (n,), or None for zero.
+            tau_m: motor torque over the step, (n,) (or (V, n) for a batch).
+            tau_ext: external joint torque over the step, the shape of ``tau_m``, or None for zero.
         """
         if tau_ext is None:
             self.advance(tau_m, 1)
@@ -211,9 +293,14 @@ class SemiImplicitEuler:
     def _start(self, tau_m: np.ndarray) -> None:
         """Hold ``tau_m`` in both work vectors; the link torque of the current state."""
         w0, w1 = self._work
-        w0.tau_m[:] = tau_m
-        w1.tau_m[:] = tau_m
-        self._L.dot(w0.x, out=w0.tau)
+        if self.V == 1:
+            w0.tau_m[:] = tau_m
+            w1.tau_m[:] = tau_m
+            self._L.dot(w0.x, out=w0.tau)
+        else:
+            w0.TAU_M[...] = tau_m
+            w1.TAU_M[...] = tau_m
+            np.matmul(self._L_v, w0.X[:, :, None], out=w0.TAU[:, :, None])
 
     def advance(
         self,
@@ -225,19 +312,28 @@ class SemiImplicitEuler:
         """Advance by ``substeps`` plant steps with ``tau_m`` [Nm] held constant (zero-order hold).
 
         Args:
-            tau_m: motor torque over the steps (n,).
+            tau_m: motor torque over the steps, (n,) (a batch: (V, n), or (n,) for every variant).
             substeps: number of plant steps.
             external: None, or ``external(t, q) -> tau_ext`` [Nm], evaluated before
-                step ``i`` at ``t = t0 + i * h`` with the link position of that step.
+                step ``i`` at ``t = t0 + i * h`` with the link position of that step
+                (a batch passes and expects (V, n) arrays).
             t0: time of the current state [s].
         """
         self._start(tau_m)
-        if self._motor_nonlinear is not None or self._link_nonlinear is not None:
-            self._advance_general(substeps, external, t0)
+        if self.V > 1:
+            self._advance_batch(substeps, external, t0)
+        elif self._motor_nonlinear is not None or self._link_nonlinear is not None:
+            self._advance_general(substeps, self._row_external(external), t0)
         elif external is None:
             self._advance_plain(substeps)
         else:
-            self._advance_external(substeps, external, t0)
+            self._advance_external(substeps, self._row_external(external), t0)
+
+    def _row_external(self, external: ExternalTorque | None) -> ExternalTorque | None:
+        """A batch's ``(t, Q) -> (1, n)`` torque as the single run's ``(t, q) -> (n,)``."""
+        if external is None or self._single:
+            return external
+        return lambda t, q: external(t, q[None, :])[0]
 
     def _advance_plain(self, substeps: int) -> None:
         """The common case: ABA into the work vector, one product into the other one."""
@@ -274,6 +370,47 @@ class SemiImplicitEuler:
             ddq0[:] = aba(model, data, q0, dq0, tau_in)
             P.dot(z0, out=out1)
             out0[:] = out1
+
+    # ------------------------------------------------------------ batches
+    def _product(self, P: np.ndarray, PT: np.ndarray, Pb: np.ndarray | None, src: np.ndarray, dst: np.ndarray) -> None:
+        """``dst[v] = P_v src[v]`` for every variant: one product when the variants share ``P``."""
+        if Pb is None:
+            np.matmul(src, PT, out=dst)
+        else:
+            np.matmul(Pb, src[:, :, None], out=dst[:, :, None])
+
+    def _batch_link_torque(self, w: _WorkVector, external: ExternalTorque | None, t: float) -> np.ndarray:
+        """The (V, n) link torques ABA receives: linear part, plus external, minus nonlinear link friction;
+        nonlinear motor friction written into the ``f`` slots."""
+        link = w.TAU
+        if external is not None or self._link_nonlinear is not None:
+            link = self._tau_in_v
+            if external is not None:
+                np.add(w.TAU, external(t, w.Q), out=link)
+            else:
+                link[...] = w.TAU
+            for v, f in enumerate(self._link_nonlinear_v):
+                if f is not None:
+                    link[v] -= f.torque(w.DQ[v])
+        if self._motor_nonlinear is not None:
+            for v, f in enumerate(self._motor_nonlinear_v):
+                w.F[v] = 0.0 if f is None else f.torque(w.DTH[v])
+        return link
+
+    def _batch_aba(self, w: _WorkVector, link_torque: np.ndarray) -> None:
+        """``q_ddot`` of every variant by Pinocchio's parallel ABA, written into the work vectors."""
+        pin.abaInParallel(self.threads, self._pool, w.QT, w.DQT, link_torque.T, w.DDQT)
+
+    def _advance_batch(self, substeps: int, external: ExternalTorque | None, t0: float) -> None:
+        """Every variant at once: the parallel ABA, then one product for all work vectors."""
+        h, P, PT, Pb = self.h, self._P, self._PT, self._Pb
+        w0, w1 = self._work
+        for i in range(substeps):
+            w, other = (w0, w1) if i & 1 == 0 else (w1, w0)
+            self._batch_aba(w, self._batch_link_torque(w, external, t0 + i * h))
+            self._product(P, PT, Pb, w.Z, other.TARGET)
+        if substeps & 1:
+            w0.TARGET[...] = w1.TARGET
 
     def _link_torque(self, w: _WorkVector, external: ExternalTorque | None, t: float) -> np.ndarray:
         """The link torque ABA receives: the linear part, plus external, minus nonlinear link friction."""
@@ -331,15 +468,16 @@ class StormerVerlet(SemiImplicitEuler):
     name = "verlet"
     order = 2
 
-    def _build_step_matrices(self) -> None:
-        n, h, A = self.n, self.h, self._motor_acceleration
+    def _step_matrices(self, L: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """(the kick matrix, the drift matrix) of one variant."""
+        n, h = self.n, self.h
         w = self._work[0]
         Q, T, V, W = (self._select(b * n) for b in range(4))
         D = self._select(w.i_ddq)
         S = [self._select(w.i_start + b * n) for b in range(4)]  # the copy of x
         # drift: x_mid, predicted v_mid, their link torque, and a copy of x
         x_mid = np.vstack([Q + 0.5 * h * V, T + 0.5 * h * W, V + 0.5 * h * D, W + 0.5 * h * A])
-        self._P_drift = np.ascontiguousarray(np.vstack([x_mid, self._L @ x_mid, Q, T, V, W]))
+        drift = np.ascontiguousarray(np.vstack([x_mid, L @ x_mid, Q, T, V, W]))
         # kick and drift from the midpoint vector: x' = x + h v + h^2/2 a_mid, v' = v + h a_mid
         x_new = np.vstack(
             [
@@ -349,7 +487,11 @@ class StormerVerlet(SemiImplicitEuler):
                 S[3] + h * A,
             ]
         )
-        self._P_kick = self._with_torque_rows(x_new)
+        return self._with_torque_rows(x_new, L), drift
+
+    @property
+    def _P_kick(self) -> np.ndarray:
+        return self._P
 
     def advance(
         self,
@@ -362,8 +504,12 @@ class StormerVerlet(SemiImplicitEuler):
         :meth:`SemiImplicitEuler.advance`; ``external`` is evaluated at the step midpoints
         ``t0 + (i + 1/2) h``)."""
         self._start(tau_m)
+        if self.V > 1:
+            self._advance_verlet_batch(substeps, external, t0)
+            return
+        external = self._row_external(external)
         aba, model, data, h = pin.aba, self._model, self._data, self.h
-        drift, kick = self._P_drift, self._P_kick
+        drift, kick = self._P_drift, self._P
         motor_f = self._motor_nonlinear
         w, mid = self._work
         for i in range(substeps):
@@ -374,6 +520,15 @@ class StormerVerlet(SemiImplicitEuler):
             mid.ddq[:] = aba(model, data, mid.q, mid.dq, link_torque)
             kick.dot(mid.z, out=w.state_and_torque)  # x', v', tau(x')
             w.ddq[:] = mid.ddq  # a_prev of the next step
+
+    def _advance_verlet_batch(self, substeps: int, external: ExternalTorque | None, t0: float) -> None:
+        h = self.h
+        w, mid = self._work
+        for i in range(substeps):
+            self._product(self._P_drift, self._P_driftT, self._P_drift_b, w.Z, mid.TARGET)
+            self._batch_aba(mid, self._batch_link_torque(mid, external, t0 + (i + 0.5) * h))
+            self._product(self._P, self._PT, self._Pb, mid.Z, w.STATE_AND_TORQUE)
+            w.DDQ[...] = mid.DDQ
 
 
 class SymplecticEuler(SemiImplicitEuler):
@@ -403,19 +558,25 @@ class SymplecticEuler(SemiImplicitEuler):
     name = "symplectic"
     order = 1
 
-    def __init__(self, robot: ElasticRobot, step: float = 1e-4) -> None:
-        super().__init__(robot, step)
-        n = self.n
-        self._p = np.zeros(n)
-        self._v_prev = np.zeros(n)
+    def __init__(
+        self, robot: ElasticRobot | Sequence[ElasticRobot], step: float = 1e-4, *, threads: int | None = None
+    ) -> None:
+        super().__init__(robot, step, threads=threads)
+        V, n = self.V, self.n
+        self._P_mom = np.zeros((V, n))
+        self._V_prev = np.zeros((V, n))
+        self._p, self._v_prev = self._P_mom[0], self._V_prev[0]
         self._zero = np.zeros(n)
-        self._h_inv_b = self.h * self._inv_b
+        self._h_inv_b_v = self.h * self._inv_b_v
+        self._h_inv_b = self._h_inv_b_v[0]
 
-    def set_state(self, state: State) -> None:
+    def set_state(self, state: State | Sequence[State]) -> None:
         """Copy ``state`` into the buffer; the momentum ``p = M(q) dq`` from Pinocchio's CRBA."""
         super().set_state(state)
-        self._p[:] = self.robot.mass_matrix(state.q) @ state.dq
-        self._v_prev[:] = state.dq
+        states = [state] if isinstance(state, State) else list(state)
+        for v, s in enumerate(states):
+            self._P_mom[v] = self.robot.mass_matrix(s.q) @ s.dq
+            self._V_prev[v] = s.dq
 
     def advance(
         self,
@@ -425,6 +586,11 @@ class SymplecticEuler(SemiImplicitEuler):
         t0: float = 0.0,
     ) -> None:
         """Advance by ``substeps`` steps with ``tau_m`` held (arguments of :meth:`SemiImplicitEuler.advance`)."""
+        if self.V > 1:
+            self._advance_symplectic_batch(tau_m, substeps, external, t0)
+            return
+        external = self._row_external(external)
+        tau_m = np.asarray(tau_m).reshape(self.n)
         aba, coriolis, gravity = pin.aba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
         model, data, h = self._model, self._data, self.h
         w = self._work[0]
@@ -454,6 +620,41 @@ class SymplecticEuler(SemiImplicitEuler):
             dtheta += motor
             x[: 2 * self.n] += h * x[2 * self.n :]
 
+    def _advance_symplectic_batch(
+        self, tau_m: np.ndarray, substeps: int, external: ExternalTorque | None, t0: float
+    ) -> None:
+        """The same step for every variant: Pinocchio's calls variant by variant, the rest on (V, n)."""
+        aba, coriolis, gravity = pin.aba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
+        model, data, h, V, n = self._model, self._data, self.h, self.V, self.n
+        w = self._work[0]
+        Q, DQ, DTH, X = w.Q, w.DQ, w.DTH, w.X
+        P, V_prev, zero, inv_h = self._P_mom, self._V_prev, self._zero, 1.0 / h
+        tau_m = np.broadcast_to(np.asarray(tau_m, dtype=float), (V, n))
+        link_visc, motor_visc, h_inv_b = self._link_viscous_v, self._motor_viscous_v, self._h_inv_b_v
+        v_star, f, aba_in, motor = (np.empty((V, n)) for _ in range(4))
+        for i in range(substeps):
+            np.matmul(self._L_v, X[:, :, None], out=w.TAU[:, :, None])
+            link = self._batch_link_torque(w, external, t0 + i * h)
+            np.subtract(DQ + DQ, V_prev, out=v_star)
+            for v in range(V):
+                np.add(link[v], v_star[v].dot(coriolis(model, data, Q[v], v_star[v])), out=f[v])
+            np.multiply(P, inv_h, out=aba_in)
+            aba_in += f
+            V_prev[...] = DQ
+            for v in range(V):
+                np.multiply(aba(model, data, Q[v], zero, aba_in[v]), h, out=DQ[v])
+                f[v] -= gravity(model, data, Q[v])
+            f *= h
+            P += f
+            np.subtract(tau_m, w.TAU, out=motor)
+            motor -= link_visc * V_prev
+            motor -= motor_visc * DTH
+            if w.F is not None:
+                motor -= w.F
+            motor *= h_inv_b
+            DTH += motor
+            X[:, : 2 * n] += h * X[:, 2 * n :]
+
 
 #: The integrators by name (``simulate(..., integrator=NAME)``).
 INTEGRATORS: dict[str, type[SemiImplicitEuler]] = {
@@ -463,9 +664,12 @@ INTEGRATORS: dict[str, type[SemiImplicitEuler]] = {
 }
 
 
-def make_integrator(name: str, robot: ElasticRobot, step: float) -> SemiImplicitEuler:
-    """The integrator called ``name`` (see :data:`INTEGRATORS`) for ``robot`` and plant step ``step``."""
+def make_integrator(
+    name: str, robot: ElasticRobot | Sequence[ElasticRobot], step: float, *, threads: int | None = None
+) -> SemiImplicitEuler:
+    """The integrator called ``name`` (see :data:`INTEGRATORS`) for ``robot`` (or one robot per
+    variant of a batch) and plant step ``step``."""
     cls = INTEGRATORS.get(name) if isinstance(name, str) else None
     if cls is None:
         raise ParameterError("integrator", name, f"must be one of {sorted(INTEGRATORS)}")
-    return cls(robot, step)
+    return cls(robot, step, threads=threads)

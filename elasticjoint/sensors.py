@@ -9,13 +9,15 @@ seeded generator so that a run is repeatable.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["Measurement", "SensorModel", "SensorReader", "IDEAL_SENSORS", "VELOCITY_SOURCES"]
+__all__ = ["Measurement", "SensorModel", "SensorReader", "IDEAL_SENSORS", "VELOCITY_SOURCES", "CHANNELS"]
 
 #: How the velocities reach the controller and the monitors.
 VELOCITY_SOURCES = ("measured", "finite-difference")
@@ -23,7 +25,7 @@ VELOCITY_SOURCES = ("measured", "finite-difference")
 
 @dataclass(frozen=True)
 class Measurement:
-    """One sample of the proprioceptive sensors.
+    """One sample of the proprioceptive sensors: arrays (n,) from one robot, or (V, n) for a batch.
 
     Attributes:
         t: sample time [s].
@@ -91,37 +93,119 @@ class SensorModel:
         return SensorReader(self)
 
 
-class SensorReader:
-    """Turns true states into :class:`Measurement` samples for one run."""
+#: The order a reader draws its channels in, each sample (velocities only when measured).
+CHANNELS = ("q", "theta", "tau_J", "dq", "dtheta")
 
-    def __init__(self, model: SensorModel) -> None:
-        self.model = model
-        self._rng = np.random.default_rng(model.seed)
+#: Noise samples drawn per generator call (per variant): the draws come in the same order
+#: as one ``standard_normal`` call per channel and sample.
+_NOISE_CHUNK = 1024
+
+
+class SensorReader:
+    """Turns true states into :class:`Measurement` samples for one run, or for a batch of runs.
+
+    Args:
+        model: the sensor model, or one per variant of a batch.
+
+    ``measure(t, q, dq, theta, dtheta, tau_J)`` takes (n,) arrays (one run)
+    or (V, n) arrays (a batch: row ``v`` is measured with ``model[v]``) and
+    returns a :class:`Measurement` of the same shapes. Each variant draws
+    from its own generator, seeded with its model's seed, in the order of
+    :data:`CHANNELS`, the channels with a nonzero ratio only: a variant of a
+    batch gets the same numbers as the same model in a run of its own.
+    """
+
+    def __init__(self, model: SensorModel | Sequence[SensorModel]) -> None:
+        models = [model] if isinstance(model, SensorModel) else list(model)
+        for i, m in enumerate(models):
+            if not isinstance(m, SensorModel):
+                raise ParameterError("sensors", f"item {i}: {m!r}", "must be a SensorModel")
+        self.models = tuple(models)
+        self.model = models[0]
+        self.V = V = len(models)
+        fd = np.array([m.velocity == "finite-difference" for m in models])
+        gamma = np.array(
+            [[m.link_encoder, m.motor_encoder, m.torque, m.link_velocity, m.motor_velocity] for m in models]
+        )
+        gamma[fd, 3:] = 0.0  # finite differences draw no velocity noise
+        self._gamma = gamma  # (V, 5)
+        self._fd = fd if fd.any() else None
+        #: the models are ideal: every measurement is the true state
+        self.ideal = all(m.is_ideal for m in models)
+        self._noisy = np.flatnonzero((gamma != 0.0).any(axis=1))
+        self._used = [np.flatnonzero(gamma[v] != 0.0) for v in self._noisy]
+        # per channel: None (no noise), or (rows or None for all rows, rows in the noise buffer, gamma (k, 1))
+        row_of = {int(v): i for i, v in enumerate(self._noisy)}
+        self._plan: list[tuple[np.ndarray | None, Any, np.ndarray] | None] = []
+        for c in range(5):
+            rows = np.flatnonzero(gamma[:, c] != 0.0)
+            if rows.size == 0:
+                self._plan.append(None)
+            elif rows.size == V:
+                self._plan.append((None, slice(None), gamma[:, c][:, None].copy()))
+            else:
+                self._plan.append((rows, np.array([row_of[int(v)] for v in rows]), gamma[rows, c][:, None].copy()))
+        self.reset()
+
+    def reset(self) -> None:
+        """Start again: fresh generators and no finite-difference memory."""
+        self._rngs = [np.random.default_rng(self.models[int(v)].seed) for v in self._noisy]
+        self._noise: np.ndarray | None = None
+        self._chunk_pos = _NOISE_CHUNK
         self._previous: tuple[float, np.ndarray, np.ndarray] | None = None
 
-    def _noisy(self, x: np.ndarray, gamma: float) -> np.ndarray:
-        if gamma == 0.0:
-            return x.copy()
-        return x + x * gamma * self._rng.standard_normal(x.shape)
+    def _refill(self, n: int) -> None:
+        if self._noise is None or self._noise.shape[-1] != n:
+            self._noise = np.zeros((len(self._noisy), _NOISE_CHUNK, 5, n))
+        for i, (rng, used) in enumerate(zip(self._rngs, self._used, strict=True)):
+            self._noise[i][:, used, :] = rng.standard_normal((_NOISE_CHUNK, used.size, n))
+        self._chunk_pos = 0
 
     def measure(
         self, t: float, q: np.ndarray, dq: np.ndarray, theta: np.ndarray, dtheta: np.ndarray, tau_J: np.ndarray
     ) -> Measurement:
-        m = self.model
-        q_m = self._noisy(q, m.link_encoder)
-        th_m = self._noisy(theta, m.motor_encoder)
-        tau_m = self._noisy(tau_J, m.torque)
-        if m.velocity == "measured":
-            dq_m = self._noisy(dq, m.link_velocity)
-            dth_m = self._noisy(dtheta, m.motor_velocity)
-        else:
+        """The measurement at ``t`` of the true values (each (n,), or (V, n) for a batch)."""
+        single = np.ndim(q) == 1
+        values = [np.asarray(x, dtype=float) for x in (q, theta, tau_J, dq, dtheta)]
+        if single:
+            values = [x[None, :] for x in values]
+        if values[0].shape[0] != self.V:
+            raise ParameterError("q", values[0].shape, f"must have one row per variant ({self.V})")
+        noise = None
+        if self._noisy.size:
+            if self._chunk_pos == _NOISE_CHUNK:
+                self._refill(values[0].shape[1])
+            noise = self._noise[:, self._chunk_pos]  # (noisy variants, 5, n)
+            self._chunk_pos += 1
+        out = []
+        for c, x in enumerate(values):
+            plan = self._plan[c]
+            if plan is None:
+                out.append(x.copy())
+                continue
+            rows, buffer_rows, gamma = plan
+            nz = noise[buffer_rows, c]
+            if rows is None:  # x + x gamma N(0, 1), for every row
+                out.append(x + x * gamma * nz)
+            else:
+                m = x.copy()
+                xr = x[rows]
+                m[rows] = xr + xr * gamma * nz
+                out.append(m)
+        q_m, th_m, tau_m, dq_m, dth_m = out
+        if self._fd is not None:
+            fd = self._fd
             if self._previous is None:
-                dq_m, dth_m = np.zeros_like(q), np.zeros_like(theta)
+                dq_m[fd] = 0.0
+                dth_m[fd] = 0.0
             else:
                 t0, q0, th0 = self._previous
                 dt = t - t0
-                dq_m, dth_m = (q_m - q0) / dt, (th_m - th0) / dt
-            self._previous = (t, q_m, th_m)
+                dq_m[fd] = (q_m[fd] - q0[fd]) / dt
+                dth_m[fd] = (th_m[fd] - th0[fd]) / dt
+            self._previous = (t, q_m.copy(), th_m.copy())
+        if single:
+            return Measurement(t=t, q=q_m[0], dq=dq_m[0], theta=th_m[0], dtheta=dth_m[0], tau_J=tau_m[0])
         return Measurement(t=t, q=q_m, dq=dq_m, theta=th_m, dtheta=dth_m, tau_J=tau_m)
 
 

@@ -11,39 +11,40 @@ commanded torque, so the same object runs on a real robot's log.
 
 from __future__ import annotations
 
-import contextvars
 import math
-import re
+import os
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
 
-from .contacts import BoundSchedule
+from .contacts import ContactTorques
+from .control import ControlStage, measurement_row
+from .energy import total_energy
 from .errors import ParameterError, SimulationError
 from .integrator import make_integrator
+from .result import STATE_COLUMNS, SimulationResult
 from .robot import ElasticRobot, State
-from .result import STATE_COLUMNS, SimulationResult, _csv_text, _rowdot  # noqa: F401
-from .sensors import IDEAL_SENSORS, Measurement, SensorModel
+from .sensors import IDEAL_SENSORS, Measurement, SensorModel, SensorReader
 
-_ndarray = np.ndarray
-_FLOAT = np.dtype(float)
-
-__all__ = ["simulate", "simulate_runs", "RunSpec", "SimulationResult", "Monitor", "check_rates", "STATE_COLUMNS"]
+__all__ = [
+    "simulate",
+    "simulate_runs",
+    "simulate_batch",
+    "RunSpec",
+    "SimulationResult",
+    "Monitor",
+    "check_rates",
+    "STATE_COLUMNS",
+]
 
 ArrayLike = Any
 Controller = Callable[[float, Measurement], ArrayLike]
 ExternalTorque = Callable[[float, np.ndarray], np.ndarray | None]
 
-#: When set, ``simulate`` hands its arguments to this function instead of
-#: simulating (see :mod:`elasticjoint.batch`, which runs many calls in lockstep).
-_SIMULATE_HOOK: contextvars.ContextVar[Callable[..., SimulationResult] | None] = contextvars.ContextVar(
-    "elasticjoint_simulate_hook", default=None
-)
 
 
 @runtime_checkable
@@ -106,136 +107,27 @@ def check_rates(plant_step: float, control_period: float, duration: float | None
     return substeps, periods
 
 
-def _resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque | None, Any]:
-    """Return (callable (t, q) -> tau_ext or None, activity test or None)."""
-    if external is None:
-        return None, None
-    if hasattr(external, "bind"):
-        external = external.bind(robot)
-    active = getattr(external, "active_between", None)
-    if callable(external):
-        return external, active
-    const = np.asarray(external, dtype=float)
-    if const.shape != (robot.n,) or not np.all(np.isfinite(const)):
-        raise ParameterError("external", external, f"must be a callable or {robot.n} finite torques [Nm]")
-    return (lambda t, q: const), None
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation as data: the arguments of :func:`simulate`.
 
-
-def _as_torque(value: Any, n: int, what: str, t: float) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (n,):
-        raise SimulationError(f"{what} returned shape {arr.shape}, expected ({n},): {value!r}", t)
-    # one dot product is finite exactly when every entry is (or it overflowed: check again)
-    if not math.isfinite(arr.dot(arr)) and not np.all(np.isfinite(arr)):
-        raise SimulationError(f"{what} returned a non-finite torque {arr!r}", t)
-    return arr
-
-
-class PointForceTorque:
-    """The joint torque of a contact schedule, ``sum_i J_i(q)^T F_i(t)`` (eq. 19), for the plant loop.
-
-    The same numbers as :class:`~elasticjoint.contacts.BoundSchedule` (the same
-    contact frames on a copy of the model, the same operations), arranged so
-    that a plant step pays only for the contacts that can act:
-    :meth:`for_period` returns, for a control period, a function of ``(t, q)``
-    over just those contacts, or None when none can act.
-
-    Args:
-        schedule: a :class:`~elasticjoint.contacts.ContactSchedule` (or a bound one).
-        robot: the robot the contacts act on.
+    A list of specs goes to :func:`simulate_runs`, which steps together the
+    specs that can share a batch (the same Pinocchio model, duration, rates
+    and integrator).
     """
 
-    def __init__(self, schedule: Any, robot: ElasticRobot) -> None:
-        contacts = tuple(getattr(schedule, "schedule", schedule))
-        model = robot.model.copy()
-        items = []
-        for i, c in enumerate(contacts):
-            link_id = robot.frame_id(c.link)
-            link = model.frames[link_id]
-            placement = link.placement * pin.SE3(np.eye(3), np.asarray(c.offset))
-            frame = pin.Frame(
-                f"contact_{i}_{c.label or c.link}",
-                link.parentJoint,
-                link_id,
-                placement,
-                pin.FrameType.OP_FRAME,
-            )
-            fid = model.addFrame(frame, False)
-            items.append((c.start, c.end, c.profile == "ramp", np.asarray(c.force), fid))
-        self.contacts = contacts
-        self.model = model
-        self.data = model.createData()
-        self.items = tuple(items)
-        self.zeros = np.zeros(robot.n)
-        self.zeros.setflags(write=False)
-        self._functions: dict[tuple[int, ...], ExternalTorque] = {}
-
-    def active_between(self, t0: float, t1: float) -> bool:
-        """True if some contact acts at some time in ``[t0, t1)`` (or at ``t0`` when equal)."""
-        if t1 <= t0:
-            return any(start < t0 < end for start, end, *_ in self.items)
-        return any(start < t1 and end > t0 for start, end, *_ in self.items)
-
-    def __call__(self, t: float, q: np.ndarray) -> np.ndarray:
-        """External joint torque [Nm] at time ``t`` and link position ``q``."""
-        return self._function(tuple(range(len(self.items))))(t, q)
-
-    def for_period(self, t0: float, t1: float) -> ExternalTorque | None:
-        """``(t, q) -> tau_ext`` over the contacts acting somewhere in ``[t0, t1)``, or None."""
-        key = tuple(i for i, it in enumerate(self.items) if it[0] < t1 and it[1] > t0)
-        return self._function(key) if key else None
-
-    def periods(self, times: np.ndarray, period: float) -> list[ExternalTorque | None]:
-        """:meth:`for_period` for every period ``[t_k, t_k + period)`` of the sample times."""
-        times = np.asarray(times, dtype=float)
-        if not self.items:
-            return [None] * times.size
-        acting = np.stack([(start < times + period) & (end > times) for start, end, *_ in self.items], axis=1)
-        out: list[ExternalTorque | None] = []
-        for row in acting.tolist():
-            key = tuple(i for i, on in enumerate(row) if on)
-            out.append(self._function(key) if key else None)
-        return out
-
-    def _function(self, key: tuple[int, ...]) -> ExternalTorque:
-        fn = self._functions.get(key)
-        if fn is None:
-            fn = self._functions[key] = self._make(tuple(self.items[i] for i in key))
-        return fn
-
-    def _make(self, items: tuple) -> ExternalTorque:
-        model, data, zeros = self.model, self.data, self.zeros
-        jacobian, frame = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
-        if len(items) == 1:
-            start, end, ramp, force, fid = items[0]
-            if not ramp:
-
-                def constant(t: float, q: np.ndarray) -> np.ndarray:
-                    if start < t < end:
-                        return force.dot(jacobian(model, data, q, fid, frame)[:3])
-                    return zeros
-
-                return constant
-            span = end - start
-
-            def ramped(t: float, q: np.ndarray) -> np.ndarray:
-                if start < t < end:
-                    return (force * ((t - start) / span)).dot(jacobian(model, data, q, fid, frame)[:3])
-                return zeros
-
-            return ramped
-
-        def several(t: float, q: np.ndarray) -> np.ndarray:
-            tau = None
-            for start, end, ramp, force, fid in items:
-                if start < t < end:
-                    J = jacobian(model, data, q, fid, frame)
-                    f = force * ((t - start) / (end - start)) if ramp else force
-                    term = f.dot(J[:3])
-                    tau = term if tau is None else tau + term
-            return zeros if tau is None else tau
-
-        return several
+    robot: ElasticRobot
+    duration: float
+    initial_state: State | None = None
+    controller: Any = None
+    tau_m: Any = None
+    external: Any = None
+    sensors: SensorModel | None = None
+    monitors: Sequence[Any] = ()
+    plant_step: float = 1e-4
+    control_period: float = 1e-3
+    metadata: Mapping[str, Any] | None = None
+    integrator: str = "euler"
 
 
 def simulate(
@@ -285,69 +177,253 @@ def simulate(
         ParameterError: inconsistent rates or arguments.
         SimulationError: the state became non-finite (the message names the time).
     """
-    hook = _SIMULATE_HOOK.get()
-    if hook is not None:
-        return hook(
-            robot=robot,
-            duration=duration,
-            initial_state=initial_state,
-            controller=controller,
-            tau_m=tau_m,
-            external=external,
-            sensors=sensors,
-            monitors=monitors,
-            plant_step=plant_step,
-            control_period=control_period,
-            progress=progress,
-            metadata=metadata,
-            integrator=integrator,
-        )
-    substeps, periods = check_rates(plant_step, control_period, duration)
-    if controller is not None and tau_m is not None:
-        raise ParameterError("tau_m", tau_m, "give either a controller or a constant tau_m, not both")
-    n = robot.n
-    if initial_state is None:
-        initial_state = robot.neutral_state()
-    initial_state = robot.state(initial_state.q, initial_state.dq, initial_state.theta, initial_state.dtheta)
-    constant_tau = np.zeros(n) if tau_m is None else np.asarray(tau_m, dtype=float)
-    if controller is None and (constant_tau.shape != (n,) or not np.all(np.isfinite(constant_tau))):
-        raise ParameterError("tau_m", tau_m, f"must be {n} finite torques [Nm]")
-    ext_fn, ext_active = _resolve_external(external, robot)
-    contact_torque = PointForceTorque(ext_fn.schedule, robot) if isinstance(ext_fn, BoundSchedule) else None
-    integ = make_integrator(integrator, robot, plant_step)
-    sensor_model = sensors or IDEAL_SENSORS
-    # noise-free sensors with measured velocities: the measurement is the true state (SensorModel.is_ideal)
-    ideal = type(sensor_model) is SensorModel and sensor_model.is_ideal
-    reader = sensor_model.reader()
-    for obj in (controller, *monitors):
-        reset = getattr(obj, "reset", None)
-        if callable(reset):
-            reset()
+    spec = RunSpec(
+        robot, duration, initial_state, controller, tau_m, external, sensors, tuple(monitors),
+        plant_step, control_period, metadata, integrator,
+    )
+    return _simulate_lockstep([spec], progress=progress)[0]
 
-    integ.set_state(initial_state)
-    h, tc = float(plant_step), float(control_period)
+
+def simulate_runs(
+    specs: Sequence[RunSpec], *, progress: bool = False, num_threads: int | None = None
+) -> list[SimulationResult]:
+    """Simulate a list of :class:`RunSpec`; the results in the order of ``specs``.
+
+    Specs with the same robot model, duration, plant step, control period and
+    integrator run together as one batch (the loop of :func:`simulate` on
+    arrays with a leading variant axis); each result equals what
+    :func:`simulate` returns for that spec alone, up to round-off (Pinocchio's
+    parallel ABA evaluates in another frame convention than its single ABA:
+    about 1e-12 over a 30 s run).
+
+    Args:
+        specs: the runs.
+        progress: show a progress bar per batch.
+        num_threads: threads of Pinocchio's parallel algorithms (default: one
+            below 32 variants, else one per core).
+    """
+    specs = list(specs)
+    for i, s in enumerate(specs):
+        if not isinstance(s, RunSpec):
+            raise ParameterError("specs", f"item {i}: {type(s).__name__}", "must be RunSpec objects")
+    groups: dict[tuple, list[int]] = {}
+    models: list[pin.Model] = []
+    for i, s in enumerate(specs):
+        m = next((j for j, mm in enumerate(models) if mm is s.robot.model or mm == s.robot.model), None)
+        if m is None:
+            models.append(s.robot.model)
+            m = len(models) - 1
+        key = (m, float(s.duration), float(s.plant_step), float(s.control_period), s.integrator)
+        groups.setdefault(key, []).append(i)
+    results: list[SimulationResult | None] = [None] * len(specs)
+    for idx in groups.values():
+        out = _simulate_lockstep([specs[i] for i in idx], progress=progress, threads=num_threads)
+        for i, res in zip(idx, out, strict=True):
+            results[i] = res
+    return results  # type: ignore[return-value]
+
+
+def simulate_batch(
+    robots: ElasticRobot | Sequence[ElasticRobot],
+    duration: float,
+    initial_states: State | Sequence[State | None] | None = None,
+    *,
+    controllers: Any = None,
+    tau_m: Any = None,
+    externals: Any = None,
+    sensors: SensorModel | Sequence[SensorModel | None] | None = None,
+    monitors: Sequence[Sequence[Any]] | None = None,
+    plant_step: float = 1e-4,
+    control_period: float = 1e-3,
+    num_threads: int | None = None,
+    progress: bool = False,
+    metadata: Mapping[str, Any] | Sequence[Mapping[str, Any] | None] | None = None,
+    integrator: str = "euler",
+) -> list[SimulationResult]:
+    """:func:`simulate` for ``V`` variants in lockstep, the arguments one per variant or one for all.
+
+    Every argument is either one value for all variants or a sequence with one
+    item per variant (``V`` is the length of the first such sequence; the
+    robots must share one Pinocchio model, their motor layers may differ).
+    Variant ``i`` gets what ``simulate(robots[i], duration, initial_states[i],
+    controller=controllers[i], ...)`` returns, up to round-off (see
+    :func:`simulate_runs`). Each ``wall_time`` is the batch's divided by ``V``.
+
+    Raises:
+        ParameterError: inconsistent rates or arguments, or per-variant lists of different lengths.
+        SimulationError: a variant's state became non-finite (the message names the variant and the time).
+    """
+    is_robot = lambda x: isinstance(x, ElasticRobot)  # noqa: E731
+    is_state = lambda x: x is None or isinstance(x, State)  # noqa: E731
+    is_callable = lambda x: x is None or callable(x) or hasattr(x, "bind")  # noqa: E731
+    is_sensor = lambda x: x is None or isinstance(x, SensorModel)  # noqa: E731
+    is_torque = lambda x: x is None or _is_numbers(x)  # noqa: E731
+    is_external = lambda x: is_callable(x) or _is_numbers(x)  # noqa: E731
+    is_meta = lambda x: x is None or isinstance(x, Mapping)  # noqa: E731
+    candidates = (
+        (robots, is_robot), (initial_states, is_state), (controllers, is_callable), (tau_m, is_torque),
+        (externals, is_external), (sensors, is_sensor), (monitors, lambda x: x is None), (metadata, is_meta),
+    )
+    V = next((len(v) for v, single in candidates if v is not None and not single(v)), 1)
+    names = ("robots", "initial_states", "controllers", "tau_m", "externals", "sensors", "monitors", "metadata")
+    per_variant = []
+    for name, (value, single) in zip(names, candidates, strict=True):
+        if name == "monitors":
+            items = [[] for _ in range(V)] if value is None else [list(m) for m in value]
+        else:
+            items = [value] * V if single(value) else list(value)
+        if len(items) != V:
+            raise ParameterError(name, f"{len(items)} items", f"must have one item per variant ({V})")
+        per_variant.append(items)
+    specs = [
+        RunSpec(r, duration, s, c, tm, e, se, tuple(m), plant_step, control_period, md, integrator)
+        for r, s, c, tm, e, se, m, md in zip(*per_variant, strict=True)
+    ]
+    check_rates(plant_step, control_period, duration)
+    model = specs[0].robot.model
+    for i, s in enumerate(specs):
+        if s.robot.model is not model and s.robot.model != model:
+            raise ParameterError(
+                "robots", i, "every variant must share one Pinocchio model (kinematics, inertias, gravity)"
+            )
+    return _simulate_lockstep(specs, progress=progress, threads=num_threads)
+
+
+def _is_numbers(x: Any) -> bool:
+    """A 1-D array or sequence of numbers (one torque vector), not one item per variant."""
+    if isinstance(x, np.ndarray):
+        return x.ndim == 1
+    return isinstance(x, (list, tuple)) and all(isinstance(v, (int, float, np.number)) for v in x)
+
+
+class _MonitorStage:
+    """The monitors of ``V`` variants: stacked into one batch update where their class allows it.
+
+    One variant: each monitor's ``update`` is called with the (n,) measurement.
+    A batch: the monitors at the same position of every variant's list that
+    share a ``batch_group()`` are replaced, for the run, by their class's
+    ``stack(monitors)`` (one update on (m, n) rows); afterwards every original
+    monitor gets the state it would have after a run of its own (``restore``).
+    Any other monitor is updated variant by variant with its own row.
+    """
+
+    def __init__(self, monitor_lists: Sequence[Sequence[Any]], N: int) -> None:
+        self.lists = [list(ms) for ms in monitor_lists]
+        self.V = len(self.lists)
+        self.rows: dict[tuple[int, int], list[Any]] = {}
+        self.stacks: list[tuple[Any, list[int], int, Any]] = []  # (stacked, variants, slot, log (N, m[, k]))
+        self.generic: list[tuple[int, int, Any]] = []
+        for ms in self.lists:
+            for m in ms:
+                reset = getattr(m, "reset", None)
+                if callable(reset):
+                    reset()
+        if self.V == 1:
+            self.single = [(m.update, self.rows.setdefault((0, j), []).append) for j, m in enumerate(self.lists[0])]
+            return
+        slots = max((len(ms) for ms in self.lists), default=0)
+        for j in range(slots):
+            groups: dict[Any, list[int]] = {}
+            for v, ms in enumerate(self.lists):
+                if j >= len(ms):
+                    continue
+                m = ms[j]
+                if callable(getattr(type(m), "stack", None)) and callable(getattr(m, "batch_group", None)):
+                    groups.setdefault(m.batch_group(), []).append(v)
+                else:
+                    self.generic.append((v, j, m))
+                    self.rows[v, j] = []
+            for variants in groups.values():
+                members = [self.lists[v][j] for v in variants]
+                self.stacks.append((type(members[0]).stack(members), variants, j, [None] * N))
+
+    def update(self, k: int, t: float, meas: Measurement, tau_prev: np.ndarray) -> None:
+        if self.V == 1:
+            for update, append in self.single:
+                append(update(t, meas, tau_prev))
+            return
+        for stacked, variants, _, log in self.stacks:
+            if len(variants) == self.V:
+                log[k] = stacked.update(t, meas, tau_prev)
+            else:
+                r = variants
+                sub = Measurement(t, meas.q[r], meas.dq[r], meas.theta[r], meas.dtheta[r], meas.tau_J[r])
+                log[k] = stacked.update(t, sub, tau_prev[r])
+        rows: dict[int, tuple[Measurement, np.ndarray]] = {}
+        for v, j, m in self.generic:
+            if v not in rows:
+                rows[v] = (measurement_row(meas, v), tau_prev[v].copy())
+            self.rows[v, j].append(m.update(t, *rows[v]))
+
+    def signals(self, v: int) -> dict[str, np.ndarray]:
+        """Variant ``v``'s logged signals by name (monitors sharing a name: rows one after the other)."""
+        by_name: dict[str, list[np.ndarray]] = {}
+        for j, m in enumerate(self.lists[v]):
+            if (v, j) in self.rows:
+                arr = np.asarray(self.rows[v, j], dtype=float)
+            else:
+                stacked, variants, _, log = next(s for s in self.stacks if s[2] == j and v in s[1])
+                arr = np.array([row[variants.index(v)] for row in log], dtype=float)
+            by_name.setdefault(m.name, []).append(arr)
+        out = {}
+        for name, arrs in by_name.items():
+            arr = arrs[0] if len(arrs) == 1 else np.stack(arrs, axis=1).reshape(-1, *arrs[0].shape[1:])
+            arr.setflags(write=False)
+            out[name] = arr
+        return out
+
+    def finish(self) -> None:
+        """Leave every original monitor in the state a run of its own leaves it in."""
+        for stacked, variants, j, _ in self.stacks:
+            for row, v in enumerate(variants):
+                self.lists[v][j].restore(stacked.snapshot(row=row))
+
+
+def _simulate_lockstep(
+    specs: Sequence[RunSpec], *, progress: bool = False, threads: int | None = None
+) -> list[SimulationResult]:
+    """The loop: ``V`` specs sharing model, duration, rates and integrator, stepped together."""
+    first = specs[0]
+    V = len(specs)
+    substeps, periods = check_rates(first.plant_step, first.control_period, first.duration)
+    robots = [s.robot for s in specs]
+    n = first.robot.n
+    constants, states = [], []
+    for s in specs:
+        if s.controller is not None and s.tau_m is not None:
+            raise ParameterError("tau_m", s.tau_m, "give either a controller or a constant tau_m, not both")
+        c = np.zeros(n) if s.tau_m is None else np.asarray(s.tau_m, dtype=float)
+        if s.controller is None and (c.shape != (n,) or not np.all(np.isfinite(c))):
+            raise ParameterError("tau_m", s.tau_m, f"must be {n} finite torques [Nm]")
+        constants.append(c)
+        x0 = s.initial_state or s.robot.neutral_state()
+        states.append(s.robot.state(x0.q, x0.dq, x0.theta, x0.dtheta))
+    if threads is None:
+        threads = 1 if V < 32 else max(1, os.cpu_count() or 1)
+    integ = make_integrator(first.integrator, robots[0] if V == 1 else robots, first.plant_step, threads=threads)
+    contacts = ContactTorques([s.external for s in specs], robots, threads)
+    reader = SensorReader([s.sensors or IDEAL_SENSORS for s in specs])
+    control = ControlStage([s.controller for s in specs], constants, n)
+    control.reset()
+    h, tc = float(first.plant_step), float(first.control_period)
     N = periods + 1
-    if contact_torque is not None:
-        contact_periods = contact_torque.periods(np.arange(N) * tc, tc)
-    states = np.empty((N, 4 * n))  # rows [q, theta, dq, dtheta]: the integrator's buffer
-    tau_m_log = np.empty((N, n))
-    tau_J_log = np.empty((N, n))
-    tau_ext_log = np.zeros((N, n))
-    signal_rows: dict[str, list[Any]] = {m.name: [] for m in monitors}
-    updates = [(m.update, signal_rows[m.name].append) for m in monitors]
-    tau_prev = np.zeros(n)
+    monitors = _MonitorStage([s.monitors for s in specs], N)
+    integ.set_state(states[0] if V == 1 else states)
+
+    shape = (N,) if V == 1 else (N, V)
+    state_log = np.empty((*shape, 4 * n))  # rows [q, theta, dq, dtheta]: the integrator's buffer
+    tau_m_log = np.empty((*shape, n))
+    tau_J_log = np.empty((*shape, n))
+    tau_ext_log = np.zeros((*shape, n))
+    tau_prev = np.zeros(n) if V == 1 else np.zeros((V, n))
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=periods, unit="ms" if abs(tc - 1e-3) < 1e-12 else "step", leave=False)
-
-    model, data = robot.model, robot.model.createData()
-    kinetic, potential = pin.computeKineticEnergy, pin.computePotentialEnergy
-    B, K = robot.motor_inertia, robot.joint_stiffness
-    q, dq, theta, dtheta = integ.q, integ.dq, integ.theta, integ.dtheta
-    buffer, advance, joint_torque, measure = integ.buffer, integ.advance, integ.joint_torque, reader.measure
-    shape = (n,)
+    q, dq, theta, dtheta, buffer = integ.q, integ.dq, integ.theta, integ.dtheta, integ.buffer
+    advance, joint_torque, measure, command_at = integ.advance, integ.joint_torque, reader.measure, control.command
+    ideal = reader.ideal
     start = _time.perf_counter()
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(N):
@@ -357,166 +433,63 @@ def simulate(
                 meas = Measurement(t_k, q.copy(), dq.copy(), theta.copy(), dtheta.copy(), tau_J.copy())
             else:
                 meas = measure(t_k, q, dq, theta, dtheta, tau_J)
-            if controller is not None:
-                command = controller(t_k, meas)
-                # a float array of the right shape, finite: as _as_torque would return it
-                if (
-                    type(command) is not _ndarray
-                    or command.dtype is not _FLOAT
-                    or command.shape != shape
-                    or not math.isfinite(command.dot(command))
-                ):
-                    command = _as_torque(command, n, "the controller", t_k)
-            else:
-                command = constant_tau
-            for update, append in updates:
-                append(update(t_k, meas, tau_prev))
-            if contact_torque is not None:
-                contact = contact_periods[k]
-                if contact is not None:  # zero unless a contact acts at t_k itself
-                    tau_ext_log[k] = contact(t_k, q)
-            elif ext_fn is not None and (ext_active is None or ext_active(t_k, t_k)):
-                tau_ext_log[k] = ext_fn(t_k, q)
-            states[k] = buffer
+            command = command_at(t_k, meas)
+            monitors.update(k, t_k, meas, tau_prev)
+            if contacts.any:
+                ext = contacts.at_sample(t_k, q)
+                if ext is not None:
+                    tau_ext_log[k] = ext
+            state_log[k] = buffer
             tau_m_log[k] = command
             tau_J_log[k] = tau_J
             if k == periods:
                 break
-            if contact_torque is not None:
-                advance(command, substeps, contact_periods[k], t_k)
-            elif ext_fn is None or (ext_active is not None and not ext_active(t_k, t_k + tc)):
-                advance(command, substeps)
-            else:
-                advance(command, substeps, ext_fn, t_k)
-            if not math.isfinite(buffer.dot(buffer)) and not np.isfinite(buffer).all():
-                raise divergence_error(t_k, tc, h)
+            advance(command, substeps, contacts.period(t_k, t_k + tc), t_k)
+            if not math.isfinite(float(np.dot(buffer.ravel(), buffer.ravel()))) and not np.isfinite(buffer).all():
+                bad = 0 if V == 1 else int(np.flatnonzero(~np.isfinite(buffer).all(axis=1))[0])
+                raise divergence_error(t_k, tc, h, who="" if V == 1 else f"variant {bad}: ")
             tau_prev = command
             if bar is not None and k % 100 == 99:
                 bar.update(100)
-    log = {
-        "q": states[:, :n],
-        "theta": states[:, n : 2 * n],
-        "dq": states[:, 2 * n : 3 * n],
-        "dtheta": states[:, 3 * n :],
-        "tau_m": tau_m_log,
-        "tau_J": tau_J_log,
-        "tau_ext": tau_ext_log,
-    }
-    log = {name: np.ascontiguousarray(arr) for name, arr in log.items()}
-    # the total energy E_J (eq. 8) of every sample, with ElasticRobot.total_energy's operations:
-    # Pinocchio's kinetic and potential energy per sample, 0.5 x^T D x as row-wise dot products
-    Q, DQ, TH, DTH = log["q"], log["dq"], log["theta"], log["dtheta"]
-    D = TH - Q
-    energy = (
-        np.array([kinetic(model, data, a, b) for a, b in zip(Q, DQ, strict=True)])
-        + 0.5 * _rowdot(B * DTH, DTH)
-        + np.array([potential(model, data, a) for a in Q])
-        + 0.5 * _rowdot(K * D, D)
-    )
+    monitors.finish()
+    per_variant = [(state_log, tau_m_log, tau_J_log, tau_ext_log)] if V == 1 else [
+        tuple(np.ascontiguousarray(a[:, v]) for a in (state_log, tau_m_log, tau_J_log, tau_ext_log))
+        for v in range(V)
+    ]
+    data = first.robot.model.createData()
+    results = []
+    for v, (xs, tm, tj, te) in enumerate(per_variant):
+        robot = robots[v]
+        log = {
+            "q": xs[:, :n], "theta": xs[:, n : 2 * n], "dq": xs[:, 2 * n : 3 * n], "dtheta": xs[:, 3 * n :],
+            "tau_m": tm, "tau_J": tj, "tau_ext": te,
+        }
+        log = {name: np.ascontiguousarray(arr) for name, arr in log.items()}
+        energy = total_energy(
+            robot.model, data, robot.motor_inertia, robot.joint_stiffness,
+            log["q"], log["dq"], log["theta"], log["dtheta"],
+        )
+        for arr in (*log.values(), energy):
+            arr.setflags(write=False)
+        results.append(log | {"energy": energy})
     wall = _time.perf_counter() - start
     if bar is not None:
         bar.update(periods - bar.n)
         bar.close()
-
-    for arr in (*log.values(), energy):
-        arr.setflags(write=False)
-    signals = {}
-    for name, rows in signal_rows.items():
-        arr = np.asarray(rows, dtype=float)
-        arr.setflags(write=False)
-        signals[name] = arr
     t = np.arange(N) * tc
     t.setflags(write=False)
-    return SimulationResult(
-        t=t,
-        energy=energy,
-        robot_name=robot.name,
-        joint_names=robot.joint_names,
-        plant_step=h,
-        control_period=tc,
-        wall_time=wall,
-        signals=signals,
-        metadata=dict(metadata or {}),
-        **{name: log[name] for name in STATE_COLUMNS},
-    )
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One simulation as data: the arguments of :func:`simulate`.
-
-    A list of specs goes to :func:`simulate_runs`, which steps together the
-    specs that can share a batch (the same Pinocchio model, duration, rates
-    and integrator).
-    """
-
-    robot: ElasticRobot
-    duration: float
-    initial_state: State | None = None
-    controller: Any = None
-    tau_m: Any = None
-    external: Any = None
-    sensors: SensorModel | None = None
-    monitors: Sequence[Any] = ()
-    plant_step: float = 1e-4
-    control_period: float = 1e-3
-    metadata: Mapping[str, Any] | None = None
-    integrator: str = "euler"
-
-    def kwargs(self) -> dict[str, Any]:
-        """The keyword arguments of :func:`simulate` after ``robot`` and ``duration``."""
-        return {
-            "controller": self.controller,
-            "tau_m": self.tau_m,
-            "external": self.external,
-            "sensors": self.sensors,
-            "monitors": self.monitors,
-            "plant_step": self.plant_step,
-            "control_period": self.control_period,
-            "metadata": self.metadata,
-            "integrator": self.integrator,
-        }
-
-
-def simulate_runs(specs: Sequence[RunSpec], *, progress: bool = False) -> list[SimulationResult]:
-    """Simulate a list of :class:`RunSpec`; the results in the order of ``specs``.
-
-    Specs with the same robot model, duration, plant step, control period and
-    integrator run together as one batch; each result equals what
-    :func:`simulate` returns for that spec alone, up to round-off.
-    """
-    from .batch import simulate_batch
-
-    specs = list(specs)
-    for i, s in enumerate(specs):
-        if not isinstance(s, RunSpec):
-            raise ParameterError("specs", f"item {i}: {type(s).__name__}", "must be RunSpec objects")
-    groups: dict[tuple, list[int]] = {}
-    for i, s in enumerate(specs):
-        key = (id(s.robot.model), float(s.duration), float(s.plant_step), float(s.control_period), s.integrator)
-        groups.setdefault(key, []).append(i)
-    results: list[SimulationResult | None] = [None] * len(specs)
-    for (_, duration, h, tc, integrator), idx in groups.items():
-        if len(idx) == 1 or integrator != "euler":
-            for i in idx:
-                s = specs[i]
-                results[i] = simulate(s.robot, s.duration, s.initial_state, progress=progress, **s.kwargs())
-            continue
-        group = [specs[i] for i in idx]
-        out = simulate_batch(
-            [s.robot for s in group],
-            duration,
-            [s.initial_state for s in group],
-            controllers=[s.controller for s in group],
-            tau_m=[s.tau_m for s in group],
-            externals=[s.external for s in group],
-            sensors=[s.sensors for s in group],
-            monitors=[list(s.monitors) for s in group],
+    return [
+        SimulationResult(
+            t=t,
+            energy=res.pop("energy"),
+            robot_name=robots[v].name,
+            joint_names=robots[v].joint_names,
             plant_step=h,
             control_period=tc,
-            progress=progress,
-            metadata=[s.metadata for s in group],
+            wall_time=wall / V,
+            signals=monitors.signals(v),
+            metadata=dict(specs[v].metadata or {}),
+            **{name: res[name] for name in STATE_COLUMNS},
         )
-        for i, res in zip(idx, out, strict=True):
-            results[i] = res
-    return results  # type: ignore[return-value]
+        for v, res in enumerate(results)
+    ]

@@ -20,8 +20,8 @@ from functools import cache
 import numpy as np
 
 from elasticjoint import ElasticRobot, Measurement, load_robot
-from elasticjoint.scenarios import SCENARIOS, ScenarioRun, run_scenario
 from elasticjoint.result import SimulationResult
+from elasticjoint.scenarios import SCENARIOS, ScenarioRun, run_scenario
 
 #: Duration of the shortened noisy / friction runs [s] (phases A, B, part of C).
 SHORT = 7.0

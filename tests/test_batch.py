@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.batch: variants stepped together equal the same runs one by one.
+"""Tests of the batched loop: variants stepped together equal the same runs one by one.
 
 Short runs (a fraction of a second) with contacts acting early, so that every
 vectorised part (plant with different frictions, the PD law, point forces and
@@ -18,11 +18,12 @@ import numpy as np
 import pytest
 
 from elasticjoint import ParameterError, SensorModel, SimulationError, simulate
-from elasticjoint.batch import run_scenarios_batch, simulate_batch
 from elasticjoint.contacts import ContactSchedule, PointForce
 from elasticjoint.control import MotorPDController
-from elasticjoint.monitors import EnergyResidual
-from elasticjoint.scenarios import SCENARIOS, run_scenario
+from elasticjoint.friction import CoulombViscousFriction
+from elasticjoint.monitors import EnergyResidual, MomentumResidual
+from elasticjoint.scenarios import SCENARIOS, run_scenario, run_scenarios
+from elasticjoint.simulation import simulate_batch
 from elasticjoint.trajectory import report_joint_trajectory
 
 T = 0.3
@@ -70,7 +71,7 @@ def trajectory():
 def variants(make_robot, trajectory):
     """(robot, controller, tau_m, external, sensors, monitors) per variant."""
     out = []
-    frictions = (None, 0.8, 2.0, 10.0, 0.8, 0.8)
+    frictions = (None, 0.8, 2.0, 10.0, 0.8, 0.8, CoulombViscousFriction(0.5, 0.8, 0.05))
     sensors = (
         None,
         SensorModel(link_encoder=1e-3, motor_encoder=1e-3, link_velocity=1e-3, motor_velocity=1e-3, seed=1),
@@ -78,6 +79,7 @@ def variants(make_robot, trajectory):
         SensorModel(link_encoder=1e-3, motor_encoder=2e-3, velocity="finite-difference", seed=3),
         SensorModel(link_encoder=1e-3, motor_encoder=1e-3, link_velocity=1e-3, motor_velocity=1e-3, seed=4),
         None,
+        SensorModel(torque=1e-2, seed=5),
     )
     for i, (dv, sens) in enumerate(zip(frictions, sensors, strict=True)):
         robot = make_robot(motor_friction=dv)
@@ -86,6 +88,8 @@ def variants(make_robot, trajectory):
         mons = [
             EnergyResidual(robot, 900.0, dv),
             EnergyResidual(robot, 900.0, dv, friction_sign="report", name="sigma_report"),
+            MomentumResidual(robot, 50.0 + 10.0 * i, "link", name="r"),
+            MomentumResidual(robot, 50.0, "total", friction=dv, name="r_total"),
         ]
         if i == 2:
             mons = [EnergyResidual(robot, 900.0, dv, elastic_energy="torque"), Probe()]
@@ -130,9 +134,10 @@ def run_both(make_robot, trajectory, **kwargs):
     return seq, bat, seq_v, bat_v
 
 
-@pytest.fixture(scope="module")
-def both(make_robot, trajectory):
-    return run_both(make_robot, trajectory)
+@pytest.fixture(scope="module", params=["euler", "verlet", "symplectic"])
+def both(request, make_robot, trajectory):
+    h = 1e-3 if request.param == "verlet" else 1e-4
+    return run_both(make_robot, trajectory, integrator=request.param, plant_step=h)
 
 
 def test_batch_equals_sequential_runs(both):
@@ -163,7 +168,12 @@ def test_batch_leaves_the_monitors_as_sequential_runs_do(both):
             if isinstance(ma, EnergyResidual):
                 assert mb.sigma == pytest.approx(ma.sigma, abs=1e-8)
                 assert mb.energy0 == pytest.approx(ma.energy0, rel=1e-13)
-                assert mb._t == ma._t
+                assert mb.snapshot()["t"] == ma.snapshot()["t"] == pytest.approx(T)
+            elif isinstance(ma, MomentumResidual):
+                np.testing.assert_allclose(mb.r, ma.r, rtol=0, atol=1e-8)
+                np.testing.assert_allclose(mb.momentum0, ma.momentum0, rtol=1e-13, atol=1e-13)
+                # the next sample continues the run as the sequential monitor would
+                assert mb.snapshot()["t"] == ma.snapshot()["t"]
             else:
                 assert mb.calls == ma.calls == int(round(T / 1e-3)) + 1
 
@@ -208,7 +218,7 @@ def test_scenario_runs_equal_one_by_one(make_robot):
         SCENARIOS[n].with_(duration=0.4, contacts=EARLY, phases=SCENARIOS[n].phases[:1]) for n in names
     ]
     seq = [run_scenario(s) for s in scenarios]
-    bat = run_scenarios_batch(scenarios)
+    bat = run_scenarios(scenarios)
     for a, b in zip(seq, bat, strict=True):
         assert b.name == a.name
         np.testing.assert_allclose(b.result.q, a.result.q, rtol=0, atol=1e-11)

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import MeasurementError
 from ..sensors import Measurement
 
-__all__ = ["check_sample"]
+__all__ = ["check_sample", "check_batch_sample"]
 
 _FIELDS = ("q", "dq", "theta", "dtheta", "tau_J")
 _TIME_TYPES = (int, float, np.floating)
@@ -73,3 +73,33 @@ def _check_fields(measurement: Measurement, tau_m: np.ndarray, n: int) -> None:
             raise MeasurementError(name, value, "must be finite")
     if not np.all(np.isfinite(tau_m)):
         raise MeasurementError("tau_m", tau_m, "must be finite")
+
+
+def check_batch_sample(
+    t: float, measurement: Measurement, tau_m: np.ndarray, n: int, last_t: float | None, rows: int | None
+) -> int:
+    """:func:`check_sample` for a batch: every field (V, n), finite; returns ``V``.
+
+    ``rows`` is the batch size of the previous samples (None before the first).
+    """
+    if not isinstance(t, _TIME_TYPES) or not math.isfinite(t):
+        raise MeasurementError("t", t, "must be a finite time [s]")
+    if last_t is not None and t <= last_t:
+        raise MeasurementError("t", t, f"must be after the previous sample t = {last_t!r}")
+    q = getattr(measurement, "q", None)
+    V = q.shape[0] if isinstance(q, np.ndarray) and q.ndim == 2 else -1
+    if rows is not None and V != rows:
+        raise MeasurementError("q", getattr(q, "shape", q), f"must have {rows} rows, as the previous samples")
+    shape = (V, n)
+    for name in _FIELDS:
+        value = getattr(measurement, name, None)
+        if not isinstance(value, np.ndarray) or value.shape != shape:
+            raise MeasurementError(name, getattr(value, "shape", value), f"must be an array of shape (V, {n})")
+    if not isinstance(tau_m, np.ndarray) or tau_m.shape != shape:
+        raise MeasurementError("tau_m", getattr(tau_m, "shape", tau_m), f"must be an array of shape {shape}")
+    arrays = [getattr(measurement, name) for name in _FIELDS] + [tau_m]
+    if not all(math.isfinite(float(a.sum())) for a in arrays):
+        for name, value in zip((*_FIELDS, "tau_m"), arrays, strict=True):
+            if not np.all(np.isfinite(value)):
+                raise MeasurementError(name, value, "must be finite")
+    return V

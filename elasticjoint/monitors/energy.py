@@ -28,16 +28,20 @@ which adds the friction power where it meant to remove it
 
 from __future__ import annotations
 
+import copy
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ParameterError
+from ..energy import link_energies, rowdot
+from ..errors import MeasurementError, ParameterError
 from ..friction import FrictionModel, NoFriction, ViscousFriction
 from ..robot import ElasticRobot, _friction
 from ..sensors import Measurement
-from .base import check_sample
+from .base import check_batch_sample, check_sample
 
 __all__ = ["EnergyResidual", "FRICTION_SIGNS", "ELASTIC_SOURCES"]
 
@@ -101,6 +105,7 @@ class EnergyResidual:
             else None
         )
         self._encoders = elastic_energy == "encoders"
+        self._params: _RowParameters | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -111,6 +116,96 @@ class EnergyResidual:
         self._friction_power = 0.0
         self.sigma = 0.0
         self.energy0: float | None = None
+        self._rows: int | None = None
+
+    # ------------------------------------------------------------ batches
+    def batch_group(self) -> tuple:
+        """Monitors with equal groups can be :meth:`stack`-ed into one batch update."""
+        return (type(self), id(self._model), self.n)
+
+    @classmethod
+    def stack(cls, monitors: Sequence[EnergyResidual]) -> EnergyResidual:
+        """One monitor that updates the rows of a batch, row ``v`` as ``monitors[v]`` would.
+
+        The monitors must share one Pinocchio model; gains, frictions, signs and
+        elastic-energy sources may differ. :meth:`snapshot` of the stack with
+        ``row=v`` is the state ``monitors[v]`` would have after the same samples.
+        """
+        first = monitors[0]
+        for i, m in enumerate(monitors):
+            if not isinstance(m, EnergyResidual) or (m._model is not first._model and m._model != first._model):
+                raise ParameterError("monitors", i, "must be EnergyResidual objects on one Pinocchio model")
+        out = copy.copy(first)
+        out._data = first._model.createData()
+        out._params = _RowParameters(monitors)
+        out.reset()
+        return out
+
+    def snapshot(self, row: int | None = None) -> dict[str, Any]:
+        """The monitor's state after its last sample (of batch row ``row``), for :meth:`restore`."""
+        pick = (lambda x: x) if row is None else (lambda x: None if x is None else np.asarray(x)[row])
+        state = {
+            "t": self._t,
+            "energy": pick(self._energy),
+            "theta": np.array(pick(self._theta), dtype=float),
+            "friction_power": pick(self._friction_power),
+            "sigma": pick(self.sigma),
+            "energy0": pick(self.energy0),
+        }
+        if row is not None:
+            for key in ("energy", "friction_power", "sigma", "energy0"):
+                if state[key] is not None:
+                    state[key] = float(state[key])
+        return state
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Set the state a :meth:`snapshot` recorded (one run's state, or a batch's)."""
+        self._t = state["t"]
+        self._energy = state["energy"]
+        self._theta = np.array(state["theta"], dtype=float)
+        self._friction_power = state["friction_power"]
+        self.sigma = state["sigma"]
+        self.energy0 = state["energy0"]
+        self._rows = None if np.ndim(self._theta) == 1 else self._theta.shape[0]
+
+    def _update_rows(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> np.ndarray:
+        """:meth:`update` on a batch: (V, n) fields, ``sigma`` (V,)."""
+        V = check_batch_sample(t, measurement, tau_m, self.n, self._t, self._rows)
+        p = self._params or _RowParameters([self])
+        if p.V not in (1, V):
+            raise MeasurementError("q", measurement.q.shape, f"must have {p.V} rows, one per stacked monitor")
+        Q, DQ, TH, DTH = measurement.q, measurement.dq, measurement.theta, measurement.dtheta
+        kinetic, potential = link_energies(self._model, self._data, Q, DQ)
+        if p.sources == "encoders":
+            D = TH - Q
+            elastic = rowdot(p.half_k * D, D)
+        elif p.sources == "torque":
+            elastic = rowdot(p.half_inv_k * measurement.tau_J, measurement.tau_J)
+        else:
+            D = TH - Q
+            elastic = np.where(
+                p.encoders, rowdot(p.half_k * D, D), rowdot(p.half_inv_k * measurement.tau_J, measurement.tau_J)
+            )
+        energy = kinetic + potential + rowdot(p.half_b * DTH, DTH) + elastic
+        friction_power = rowdot(DTH, p.viscous * DTH)
+        for v, f in p.nonlinear:
+            friction_power[v] = f.power(DTH[v])
+        if self._t is None:
+            self.energy0 = energy.copy()
+            sigma = np.zeros(V)
+        else:
+            period = t - self._t
+            work = rowdot(tau_m, TH - self._theta)
+            work -= p.sign * 0.5 * period * (self._friction_power + friction_power)
+            a = np.array([math.exp(-g * period) for g in p.gains])[p.gain_index]
+            sigma = a * self.sigma + (1.0 - a) * (energy - self._energy - work) / period
+        self._t = float(t)
+        self._rows = V
+        self._energy = energy
+        self._theta = TH.copy()
+        self._friction_power = friction_power
+        self.sigma = sigma
+        return sigma
 
     def energy(self, m: Measurement) -> float:
         """The monitor's estimate of ``E_J`` (eq. 8) from a measurement [J]."""
@@ -123,8 +218,15 @@ class EnergyResidual:
             elastic = float(np.dot(self._half_inv_k * m.tau_J, m.tau_J))
         return kinetic + potential + float(np.dot(self._half_b * m.dtheta, m.dtheta)) + elastic
 
-    def update(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> float:
-        """Advance to sample ``t`` and return ``sigma`` [W]."""
+    def update(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> float | np.ndarray:
+        """Advance to sample ``t`` and return ``sigma`` [W].
+
+        A measurement of (n,) arrays (one robot) gives a float; one of (V, n)
+        arrays (a batch of runs, each row its own run) gives ``sigma`` of
+        every row, (V,), with the same operations row by row.
+        """
+        if np.ndim(getattr(measurement, "q", None)) == 2 or self._rows is not None:
+            return self._update_rows(t, measurement, tau_m)
         check_sample(t, measurement, tau_m, self.n, self._t)
         # energy(measurement) and friction.power(dtheta), written out: this runs at the control rate
         q, theta, dtheta = measurement.q, measurement.theta, measurement.dtheta
@@ -156,3 +258,24 @@ class EnergyResidual:
         self._theta = theta.copy()
         self._friction_power = friction_power
         return self.sigma
+
+
+class _RowParameters:
+    """The parameters of several energy residuals, one row each, for a batch update."""
+
+    def __init__(self, monitors: Sequence[EnergyResidual]) -> None:
+        self.V = len(monitors)
+        n = monitors[0].n
+        self.gain = np.array([m.gain for m in monitors])
+        gains, self.gain_index = np.unique(self.gain, return_inverse=True)
+        self.gains = gains.tolist()
+        self.half_b = np.stack([m._half_b for m in monitors])
+        self.half_k = np.stack([m._half_k for m in monitors])
+        self.half_inv_k = np.stack([m._half_inv_k for m in monitors])
+        self.sign = np.array([m._sign for m in monitors])
+        self.encoders = np.array([m._encoders for m in monitors])
+        self.sources = "encoders" if self.encoders.all() else "torque" if not self.encoders.any() else "mixed"
+        self.viscous = np.stack([m._viscous if m._viscous is not None else np.zeros(n) for m in monitors])
+        self.nonlinear = [
+            (v, m.friction) for v, m in enumerate(monitors) if not m._no_friction and m._viscous is None
+        ]

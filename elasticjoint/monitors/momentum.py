@@ -69,17 +69,18 @@ vector ``r`` (n,), which :func:`~elasticjoint.simulation.simulate` logs as
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ParameterError
+from ..errors import MeasurementError, ParameterError
 from ..friction import FrictionModel, ViscousFriction
 from ..robot import ElasticRobot, _friction
 from ..sensors import Measurement
-from .base import check_sample
+from .base import check_batch_sample, check_sample
 
 __all__ = [
     "MomentumResidual",
@@ -206,6 +207,7 @@ class MomentumResidual:
         self._symmetrise = not np.array_equal(M, M.T)
         self._zeros = np.zeros(n)
         self._zeros.setflags(write=False)
+        self._stacked: tuple[MomentumResidual, ...] | None = None
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -224,6 +226,112 @@ class MomentumResidual:
         self._w = np.zeros((n, 7 * n))
         self.r = np.zeros(self.n)
         self.momentum0: np.ndarray | None = None
+        self._rows: int | None = None
+        self._row_buf: np.ndarray | None = None
+
+    # ------------------------------------------------------------ batches
+    def batch_group(self) -> tuple:
+        """Monitors with equal groups can be :meth:`stack`-ed into one batch update."""
+        return (type(self), id(self._model), self.variant, self.n)
+
+    @classmethod
+    def stack(cls, monitors: Sequence[MomentumResidual]) -> MomentumResidual:
+        """One monitor that updates the rows of a batch, row ``v`` as ``monitors[v]`` would.
+
+        The monitors must share one Pinocchio model and variant; gains,
+        frictions, motor inertias and damping may differ.
+        """
+        first = monitors[0]
+        for i, m in enumerate(monitors):
+            if not isinstance(m, MomentumResidual) or m.variant != first.variant or (
+                m._model is not first._model and m._model != first._model
+            ):
+                raise ParameterError("monitors", i, "must be MomentumResidual objects of one variant on one model")
+        out = copy.copy(first)
+        out._data = first._model.createData()
+        out._stacked = tuple(monitors)
+        out.reset()
+        return out
+
+    def snapshot(self, row: int | None = None) -> dict[str, Any]:
+        """The monitor's state after its last sample (of batch row ``row``), for :meth:`restore`."""
+        if row is None:
+            buf = self._buf if self._rows is None else self._row_buf
+            return {"t": self._t, "buf": None if buf is None else buf.copy(), "r": np.array(self.r),
+                    "momentum0": None if self.momentum0 is None else np.array(self.momentum0)}
+        return {
+            "t": self._t,
+            "buf": None if self._row_buf is None else self._row_buf[row].copy(),
+            "r": np.array(self.r[row]),
+            "momentum0": None if self.momentum0 is None else np.array(self.momentum0[row]),
+        }
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Set the state a :meth:`snapshot` recorded."""
+        self.reset()
+        self._t = state["t"]
+        self.r = np.array(state["r"])
+        self.momentum0 = state["momentum0"]
+        if state["buf"] is not None and np.ndim(state["buf"]) == 1:
+            self._buf[:] = state["buf"]
+        elif state["buf"] is not None:
+            self._row_buf = np.array(state["buf"])
+            self._rows = self._row_buf.shape[0]
+
+    def _update_rows(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> np.ndarray:
+        """:meth:`update` on a batch: (V, n) fields, ``r`` (V, n)."""
+        n = self.n
+        V = check_batch_sample(t, measurement, tau_m, n, self._t, self._rows)
+        members = self._stacked or (self,) * V
+        if len(members) != V:
+            raise MeasurementError("q", measurement.q.shape, f"must have {len(members)} rows, one per stacked monitor")
+        model, data, Q, DQ, DTH = self._model, self._data, measurement.q, measurement.dq, measurement.dtheta
+        if self._row_buf is None:
+            self._row_buf = np.zeros((V, 7 * n))
+        buf = self._row_buf
+        P, H, X = buf[:, :n], buf[:, n : 2 * n], buf[:, 2 * n : 3 * n]
+        crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
+        for v in range(V):
+            M = crba(model, data, Q[v])
+            if self._symmetrise:
+                M = np.triu(M) + np.triu(M, 1).T
+            np.dot(M, DQ[v], out=P[v])
+            np.dot(DQ[v], coriolis(model, data, Q[v], DQ[v]), out=H[v])
+            H[v] -= gravity(model, data, Q[v])
+        if self._total:
+            np.copyto(X, DTH)
+        else:
+            np.copyto(X, measurement.tau_J)
+        for v, m in enumerate(members):
+            if self._total:
+                if m._motor_friction is not None:
+                    H[v] -= m._motor_friction.torque(DTH[v])
+            elif m._damping is not None:
+                H[v] += m._damping * (DTH[v] - DQ[v])
+            if m._link_friction is not None:
+                H[v] -= m._link_friction.torque(DQ[v])
+        if self._t is None:
+            p0 = P.copy()
+            if self._total:
+                p0 += np.stack([m._b for m in members]) * DTH
+            self.momentum0 = p0
+            r = np.zeros((V, n))
+        else:
+            period = t - self._t
+            if abs(period - self._period) > 1e-9 * period:
+                weights = [_weight_matrix(m.gain, m._b, m._viscous, m._total, period) for m in members]
+                self._a = np.stack([w[0] for w in weights])
+                self._w = np.stack([w[1] for w in weights])
+                self._period = period
+            if self._total:
+                np.copyto(buf[:, 6 * n :], tau_m)
+            r = self._a * self.r
+            r += np.matmul(self._w, buf[:, :, None])[:, :, 0]
+        np.copyto(buf[:, 3 * n : 6 * n], buf[:, : 3 * n])
+        self._t = float(t)
+        self._rows = V
+        self.r = r
+        return r
 
     @property
     def settling_time(self) -> float:
@@ -264,28 +372,17 @@ class MomentumResidual:
     # ---------------------------------------------------------------- update
     def _weights(self, period: float) -> None:
         """``a = exp(-K_I T)`` and ``W`` with ``W buf = (1 - a) u_k / T`` (module docstring)."""
-        n = self.n
-        a = np.exp(-self.gain * period)
-        c = (1.0 - a) / period
-        half = 0.5 * period
-        W = np.zeros((n, 7 * n))
-        i = np.arange(n)
-        W[i, i] = c  # p_k
-        W[i, n + i] = -c * half  # h_k
-        W[i, 3 * n + i] = -c  # p_(k-1)
-        W[i, 4 * n + i] = -c * half  # h_(k-1)
-        if self._total:
-            visc = self._viscous if self._viscous is not None else 0.0
-            W[i, 2 * n + i] = c * (self._b + half * visc)  # B theta'_k, and +T/2 D_v theta'_k
-            W[i, 5 * n + i] = c * (-self._b + half * visc)  # -B theta'_(k-1), +T/2 D_v theta'_(k-1)
-            W[i, 6 * n + i] = -c * period  # the impulse T tau_m of the held motor torque
-        else:
-            W[i, 2 * n + i] = -c * half  # tau_J,k
-            W[i, 5 * n + i] = -c * half  # tau_J,(k-1)
-        self._period, self._a, self._w = period, a, W
+        self._a, self._w = _weight_matrix(self.gain, self._b, self._viscous, self._total, period)
+        self._period = period
 
     def update(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> np.ndarray:
-        """Advance to sample ``t`` and return ``r`` [Nm] (n,)."""
+        """Advance to sample ``t`` and return ``r`` [Nm] (n,).
+
+        A measurement of (V, n) arrays (a batch of runs, each row its own run)
+        gives ``r`` of every row, (V, n), with the same operations row by row.
+        """
+        if np.ndim(getattr(measurement, "q", None)) == 2 or self._rows is not None:
+            return self._update_rows(t, measurement, tau_m)
         check_sample(t, measurement, tau_m, self.n, self._t)
         # momentum() and known_torque() written into the buffer: this runs at the control rate
         model, data, q, dq = self._model, self._data, measurement.q, measurement.dq
@@ -339,3 +436,28 @@ class MomentumResidual:
     def __repr__(self) -> str:
         gains = np.array2string(self.gain, separator=", ")
         return f"MomentumResidual({self.robot.name!r}, variant={self.variant!r}, gain={gains}, name={self.name!r})"
+
+
+def _weight_matrix(
+    gain: np.ndarray, b: np.ndarray, viscous: np.ndarray | None, total: bool, period: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``a = exp(-K_I T)`` (n,) and the (n, 7n) matrix ``W`` with ``W buf = (1 - a) u_k / T``."""
+    n = gain.size
+    a = np.exp(-gain * period)
+    c = (1.0 - a) / period
+    half = 0.5 * period
+    W = np.zeros((n, 7 * n))
+    i = np.arange(n)
+    W[i, i] = c  # p_k
+    W[i, n + i] = -c * half  # h_k
+    W[i, 3 * n + i] = -c  # p_(k-1)
+    W[i, 4 * n + i] = -c * half  # h_(k-1)
+    if total:
+        visc = viscous if viscous is not None else 0.0
+        W[i, 2 * n + i] = c * (b + half * visc)  # B theta'_k, and +T/2 D_v theta'_k
+        W[i, 5 * n + i] = c * (-b + half * visc)  # -B theta'_(k-1), +T/2 D_v theta'_(k-1)
+        W[i, 6 * n + i] = -c * period  # the impulse T tau_m of the held motor torque
+    else:
+        W[i, 2 * n + i] = -c * half  # tau_J,k
+        W[i, 5 * n + i] = -c * half  # tau_J,(k-1)
+    return a, W
