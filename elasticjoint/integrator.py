@@ -43,7 +43,6 @@ another order: about 1e-16 relative per step).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -156,7 +155,7 @@ class SemiImplicitEuler:
         self.n = n
         self._model = model
         self._data = model.createData()
-        self.threads = (1 if V < 32 else max(1, os.cpu_count() or 1)) if threads is None else int(threads)
+        self.threads = 1 if threads is None else int(threads)
         self._pool = pin.ModelPool(model, max(self.threads, 1)) if V > 1 else None
         # per variant: the motor layer's linear maps and the nonlinear friction models
         split_motor = [_split_friction(r.motor_friction, n) for r in robots]

@@ -12,7 +12,6 @@ commanded torque, so the same object runs on a real robot's log.
 from __future__ import annotations
 
 import math
-import os
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -199,8 +198,10 @@ def simulate_runs(
     Args:
         specs: the runs.
         progress: show a progress bar per batch.
-        num_threads: threads of Pinocchio's parallel algorithms (default: one
-            below 32 variants, else one per core).
+        num_threads: threads of Pinocchio's parallel algorithms (default 1: on an
+            idle 2-core machine a second thread saves about a third of the ABA
+            time of 64 variants; when the other core is busy its OpenMP
+            barrier stalls the batch several times over).
     """
     specs = list(specs)
     for i, s in enumerate(specs):
@@ -310,6 +311,7 @@ class _MonitorStage:
     def __init__(self, monitor_lists: Sequence[Sequence[Any]], N: int) -> None:
         self.lists = [list(ms) for ms in monitor_lists]
         self.V = len(self.lists)
+        self.N = N
         self.rows: dict[tuple[int, int], list[Any]] = {}
         self.stacks: list[tuple[Any, list[int], int, Any]] = []  # (stacked, variants, slot, log (N, m[, k]))
         self.generic: list[tuple[int, int, Any]] = []
@@ -334,21 +336,37 @@ class _MonitorStage:
                     self.generic.append((v, j, m))
                     self.rows[v, j] = []
             for variants in groups.values():
-                members = [self.lists[v][j] for v in variants]
-                self.stacks.append((type(members[0]).stack(members), variants, j, [None] * N))
+                # one stack per Pinocchio model (equal models share one)
+                by_model: list[tuple[Any, list[int]]] = []
+                for v in variants:
+                    model = getattr(self.lists[v][j], "robot", None)
+                    model = getattr(model, "model", None)
+                    for known, members in by_model:
+                        if known is model or known == model:
+                            members.append(v)
+                            break
+                    else:
+                        by_model.append((model, [v]))
+                for _, members in by_model:
+                    monitors = [self.lists[v][j] for v in members]
+                    self.stacks.append((type(monitors[0]).stack(monitors), members, j, None))
 
     def update(self, k: int, t: float, meas: Measurement, tau_prev: np.ndarray) -> None:
         if self.V == 1:
             for update, append in self.single:
                 append(update(t, meas, tau_prev))
             return
-        for stacked, variants, _, log in self.stacks:
+        for i, (stacked, variants, _, log) in enumerate(self.stacks):
             if len(variants) == self.V:
-                log[k] = stacked.update(t, meas, tau_prev)
+                out = stacked.update(t, meas, tau_prev)
             else:
                 r = variants
                 sub = Measurement(t, meas.q[r], meas.dq[r], meas.theta[r], meas.dtheta[r], meas.tau_J[r])
-                log[k] = stacked.update(t, sub, tau_prev[r])
+                out = stacked.update(t, sub, tau_prev[r])
+            if log is None:
+                log = np.empty((self.N, *np.shape(out)))
+                self.stacks[i] = (stacked, variants, self.stacks[i][2], log)
+            log[k] = out
         rows: dict[int, tuple[Measurement, np.ndarray]] = {}
         for v, j, m in self.generic:
             if v not in rows:
@@ -363,7 +381,7 @@ class _MonitorStage:
                 arr = np.asarray(self.rows[v, j], dtype=float)
             else:
                 stacked, variants, _, log = next(s for s in self.stacks if s[2] == j and v in s[1])
-                arr = np.array([row[variants.index(v)] for row in log], dtype=float)
+                arr = np.ascontiguousarray(log[:, variants.index(v)])
             by_name.setdefault(m.name, []).append(arr)
         out = {}
         for name, arrs in by_name.items():
@@ -399,7 +417,7 @@ def _simulate_lockstep(
         x0 = s.initial_state or s.robot.neutral_state()
         states.append(s.robot.state(x0.q, x0.dq, x0.theta, x0.dtheta))
     if threads is None:
-        threads = 1 if V < 32 else max(1, os.cpu_count() or 1)
+        threads = 1  # a second OpenMP thread pays only on an idle machine; on a shared one it stalls
     integ = make_integrator(first.integrator, robots[0] if V == 1 else robots, first.plant_step, threads=threads)
     contacts = ContactTorques([s.external for s in specs], robots, threads)
     reader = SensorReader([s.sensors or IDEAL_SENSORS for s in specs])

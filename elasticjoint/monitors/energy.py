@@ -121,7 +121,7 @@ class EnergyResidual:
     # ------------------------------------------------------------ batches
     def batch_group(self) -> tuple:
         """Monitors with equal groups can be :meth:`stack`-ed into one batch update."""
-        return (type(self), id(self._model), self.n)
+        return (type(self), self.n)
 
     @classmethod
     def stack(cls, monitors: Sequence[EnergyResidual]) -> EnergyResidual:

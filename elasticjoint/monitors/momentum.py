@@ -228,11 +228,14 @@ class MomentumResidual:
         self.momentum0: np.ndarray | None = None
         self._rows: int | None = None
         self._row_buf: np.ndarray | None = None
+        self._pools: tuple | None = None
+        self._coriolis: np.ndarray | None = None
+        self._row_terms: list | None = None
 
     # ------------------------------------------------------------ batches
     def batch_group(self) -> tuple:
         """Monitors with equal groups can be :meth:`stack`-ed into one batch update."""
-        return (type(self), id(self._model), self.variant, self.n)
+        return (type(self), self.variant, self.n)
 
     @classmethod
     def stack(cls, monitors: Sequence[MomentumResidual]) -> MomentumResidual:
@@ -278,6 +281,11 @@ class MomentumResidual:
             self._row_buf = np.array(state["buf"])
             self._rows = self._row_buf.shape[0]
 
+    def _coriolis_rows(self, V: int) -> np.ndarray:
+        if self._coriolis is None or self._coriolis.shape[0] != V:
+            self._coriolis = np.empty((V, self.n, self.n))
+        return self._coriolis
+
     def _update_rows(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> np.ndarray:
         """:meth:`update` on a batch: (V, n) fields, ``r`` (V, n)."""
         n = self.n
@@ -290,26 +298,41 @@ class MomentumResidual:
             self._row_buf = np.zeros((V, 7 * n))
         buf = self._row_buf
         P, H, X = buf[:, :n], buf[:, n : 2 * n], buf[:, 2 * n : 3 * n]
-        crba, coriolis, gravity = pin.crba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity
+        # M q' and g(q) of every row by Pinocchio's parallel RNEA: RNEA(q, 0, q') without gravity
+        # is M(q) q', RNEA(q, 0, 0) is g(q); C(q, q')^T q' row by row (no batched Coriolis matrix)
+        pools = self._pools
+        if pools is None or pools[2].shape != (V, n):
+            free = model.copy()
+            free.gravity = pin.Motion.Zero()
+            pools = self._pools = (pin.ModelPool(free, 1), pin.ModelPool(model, 1), np.zeros((V, n)), np.empty((V, n)))
+        free_pool, pool, zeros, g = pools
+        rnea = pin.rneaInParallel
+        rnea(1, free_pool, Q.T, zeros.T, DQ.T, P.T)
+        rnea(1, pool, Q.T, zeros.T, zeros.T, g.T)
+        coriolis, C = pin.computeCoriolisMatrix, self._coriolis_rows(V)
         for v in range(V):
-            M = crba(model, data, Q[v])
-            if self._symmetrise:
-                M = np.triu(M) + np.triu(M, 1).T
-            np.dot(M, DQ[v], out=P[v])
-            np.dot(DQ[v], coriolis(model, data, Q[v], DQ[v]), out=H[v])
-            H[v] -= gravity(model, data, Q[v])
+            C[v] = coriolis(model, data, Q[v], DQ[v])
+        np.matmul(DQ[:, None, :], C, out=H[:, None, :])
+        H -= g
         if self._total:
             np.copyto(X, DTH)
         else:
             np.copyto(X, measurement.tau_J)
-        for v, m in enumerate(members):
-            if self._total:
-                if m._motor_friction is not None:
-                    H[v] -= m._motor_friction.torque(DTH[v])
-            elif m._damping is not None:
-                H[v] += m._damping * (DTH[v] - DQ[v])
-            if m._link_friction is not None:
-                H[v] -= m._link_friction.torque(DQ[v])
+        if self._row_terms is None:  # the rows whose known torque has friction or damping terms
+            self._row_terms = [
+                (v, m._motor_friction if self._total else None, None if self._total else m._damping, m._link_friction)
+                for v, m in enumerate(members)
+                if (self._total and m._motor_friction is not None)
+                or (not self._total and m._damping is not None)
+                or m._link_friction is not None
+            ]
+        for v, motor_friction, damping, link_friction in self._row_terms:
+            if motor_friction is not None:
+                H[v] -= motor_friction.torque(DTH[v])
+            if damping is not None:
+                H[v] += damping * (DTH[v] - DQ[v])
+            if link_friction is not None:
+                H[v] -= link_friction.torque(DQ[v])
         if self._t is None:
             p0 = P.copy()
             if self._total:
