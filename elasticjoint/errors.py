@@ -100,3 +100,19 @@ class LogFormatError(ElasticJointError, ValueError):
     def __init__(self, message: str, missing: Any = None) -> None:
         super().__init__(message)
         self.missing = missing
+
+
+class LogError(LogFormatError):
+    """A run log file cannot be read as one: it is missing, of an unknown kind,
+    unreadable, or lacks the columns of a log.
+
+    A :class:`LogFormatError`, so the handlers of bad logs catch it too.
+
+    Attributes:
+        path: the file at fault.
+        missing: the names that were looked for and not found (or None).
+    """
+
+    def __init__(self, path: Any, reason: str, missing: Any = None) -> None:
+        super().__init__(f"{str(path)!r}: {reason}", missing)
+        self.path = path
