@@ -1,19 +1,78 @@
-"""The result of a run: time-stamped arrays at the control rate, how they were made, and their files."""
+"""The result of a run: time-stamped arrays at the control rate, how they were made, and their files.
+
+A log has one column per sampled quantity, in the order of
+:meth:`SimulationResult.column_arrays`: ``t, q_1..q_n, dq_.., theta_..,
+dtheta_.., tau_m_.., tau_J_.., tau_ext_.., energy``, then the signals and
+the further columns (a vector ``r`` of width k as ``r_1..r_k``). It is
+written and read through pyarrow:
+
+* Parquet (:meth:`SimulationResult.to_parquet`,
+  :meth:`SimulationResult.read_parquet`): the columns with their types and
+  the run's description (:func:`log_header`) as JSON in the schema
+  metadata, so a result comes back equal, bit for bit.
+* CSV (:meth:`SimulationResult.to_csv`, :meth:`SimulationResult.read_csv`):
+  a header row of the column names, one row per sample, shortest
+  round-trip floats, NaN as an empty field; it carries values only.
+
+:func:`read_log` reads either by the file's suffix.
+"""
 
 from __future__ import annotations
 
+import json
+import math
+import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-__all__ = ["SimulationResult", "STATE_COLUMNS"]
+from .errors import LogError, ParameterError
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+
+__all__ = [
+    "SimulationResult",
+    "STATE_COLUMNS",
+    "UNITS",
+    "LOG_FORMAT",
+    "LOG_FORMAT_VERSION",
+    "log_header",
+    "log_schema",
+    "read_log",
+    "read_log_columns",
+    "read_log_header",
+]
 
 #: The per-joint column groups of every log, in order.
 STATE_COLUMNS = ("q", "dq", "theta", "dtheta", "tau_m", "tau_J", "tau_ext")
+
+#: The unit of each column group of a log that has a fixed one.
+UNITS: dict[str, str] = {
+    "t": "s",
+    "q": "rad",
+    "dq": "rad/s",
+    "theta": "rad",
+    "dtheta": "rad/s",
+    "tau_m": "Nm",
+    "tau_J": "Nm",
+    "tau_ext": "Nm",
+    "energy": "J",
+}
+
+#: The ``format`` entry of a log header, and the newest header version this module reads.
+LOG_FORMAT = "elasticjoint-log"
+LOG_FORMAT_VERSION = 1
+
+#: The schema-metadata key under which a Parquet log keeps its header (JSON).
+HEADER_KEY = b"elasticjoint"
+
+_PARQUET_SUFFIXES = (".parquet", ".pq")
+_CSV_SUFFIXES = (".csv", ".csv.gz")
 
 
 @dataclass
@@ -88,26 +147,115 @@ class SimulationResult:
         return pd.DataFrame(self.column_arrays())
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write the log as CSV (columns ``t, q_1..q_n, ..., energy, <signals>``).
+        """Write the log as CSV (columns ``t, q_1..q_n, ..., energy, <signals>, <columns>``).
 
-        Floats are written with ``%.10g``, NaN as an empty field: the file
-        pandas' ``DataFrame.to_csv(index=False, float_format="%.10g")`` writes
-        (it is used for columns of other types), byte for byte, in a fraction
-        of its time.
+        The file is pyarrow's CSV: a header row of the (quoted) column names,
+        one row per sample; floats in their shortest form that reads back to
+        the same double (``0.1``, ``1e-05``, ``inf``), NaN as an empty field,
+        integers as integers, booleans as ``true``/``false``.
+        :meth:`read_csv` and ``pandas.read_csv`` read it.
+
+        Args:
+            path: the file to write; its folder is created if needed.
+
+        Returns:
+            The path written.
+
+        Raises:
+            ParameterError: a signal or column is not numeric, has another
+                number of rows than ``t``, or names a log column twice.
         """
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        text = _csv_text(self.column_arrays())
-        if text is None:
-            self.to_dataframe().to_csv(path, index=False, float_format="%.10g")
-        else:
-            path.write_text(text)
+        _write_csv(_log_columns(self), path)
         return path
+
+    def to_parquet(self, path: str | Path) -> Path:
+        """Write the log as a Parquet file, with the run's description inside.
+
+        The columns are those of :meth:`column_arrays`, with their own types
+        (an ``int8`` column stays ``int8``); the schema metadata holds, under
+        the key ``elasticjoint``, the JSON :func:`log_header`: robot and joint
+        names, rates, wall time, :attr:`metadata`, the signals and further
+        columns with their widths, and the units of the column groups.
+        :meth:`read_parquet` gives back an equal result.
+
+        Args:
+            path: the file to write; its folder is created if needed.
+
+        Returns:
+            The path written.
+
+        Raises:
+            ParameterError: :attr:`metadata` is not JSON-able (numpy scalars
+                and arrays are written as numbers and lists), or a signal or
+                column is not numeric, has another number of rows than
+                ``t``, or names a log column twice.
+        """
+        import pyarrow.parquet as pq
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        columns = _log_columns(self)
+        pq.write_table(_arrow_table(columns, log_schema(self, columns)), path)
+        return path
+
+    @classmethod
+    def read_parquet(cls, path: str | Path) -> SimulationResult:
+        """Read a log written by :meth:`to_parquet`.
+
+        The arrays are the written ones bit for bit, with their types and
+        shapes (a vector signal ``r`` is an (N, k) array again), read-only;
+        the metadata is the written one after a JSON round trip (tuples
+        become lists, numpy values numbers and lists). A Parquet file of
+        log columns without the ``elasticjoint`` header is read like a CSV
+        log (see :meth:`read_csv`).
+
+        Args:
+            path: a ``.parquet`` or ``.pq`` file (the suffix is not checked).
+
+        Raises:
+            LogError: the file is missing, not Parquet, its header is not
+                one this version reads, or it lacks log columns (``.missing``
+                names them).
+        """
+        path = Path(path)
+        return _result_from_columns(*read_log_columns(path, format="parquet"), path)
+
+    @classmethod
+    def read_csv(cls, path: str | Path) -> SimulationResult:
+        """Read a CSV log written by :meth:`to_csv` (or one with its columns).
+
+        The values come back exactly: floats bit for bit, NaN from empty
+        fields. What a CSV does not carry stays at a default:
+
+        * ``robot_name`` is ``""``, ``joint_names`` is ``()``, ``plant_step``
+          and ``control_period`` are NaN, ``wall_time`` is 0 and
+          ``metadata`` is empty;
+        * the joint count n is that of the ``q_1..q_n`` columns, and the
+          state groups (``q``, ``dq``, ..., ``tau_ext``) are stacked into
+          (N, n) arrays by their ``_1.._n`` suffixes; every other column is
+          a 1-D entry of ``columns``, in the file's order: signals are not
+          told from further columns, nor a vector signal ``r`` from its
+          columns ``r_1..r_k``;
+        * types: a CSV has none; every column of numbers is float64 (an
+          ``int8`` flag comes back as 0.0/1.0, exact for integers up to
+          2**53), a column of ``true``/``false`` bool. :meth:`read_parquet`
+          keeps them.
+
+        Args:
+            path: a CSV file (the suffix is not checked; ``.gz`` is unzipped).
+
+        Raises:
+            LogError: the file is missing, not a readable CSV (for instance a
+                truncated last row), has a non-numeric column, or lacks log
+                columns (``.missing`` names them).
+        """
+        path = Path(path)
+        return _result_from_columns(*read_log_columns(path, format="csv"), path)
 
     def to_npz(self, path: str | Path) -> Path:
         """Write the log's columns and metadata as a compressed NPZ file."""
-        import json
-
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         meta = {
@@ -127,29 +275,425 @@ def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
 
 
-_PLAIN_NAME = re.compile(r"^[^,\"\r\n]*$")
-_NAN_FIELD = re.compile(r"(^|,)nan(?=,|$)", re.MULTILINE)
+# ---------------------------------------------------------------- writing
 
 
-def _csv_text(columns: Mapping[str, np.ndarray]) -> str | None:
-    """The CSV text of float and integer columns as pandas writes it; None for anything else."""
-    names = list(columns)
-    if not names or not all(_PLAIN_NAME.match(name) and name.strip() == name and name for name in names):
+def _json_default(value: Any) -> Any:
+    """JSON form of the numpy values and paths ``json`` does not know; TypeError for anything else."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    raise TypeError(f"{type(value).__name__} {value!r} is not JSON-able")
+
+
+def _layout(mapping: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Name and width of each signal or further column: ``width`` None for (N,), k for (N, k)."""
+    return [
+        {"name": name, "width": None if np.ndim(arr) == 1 else int(np.shape(arr)[1])}
+        for name, arr in mapping.items()
+    ]
+
+
+def log_header(result: SimulationResult) -> dict[str, Any]:
+    """The description of a run that a Parquet log keeps beside its columns (JSON-able).
+
+    Keys: ``format`` (:data:`LOG_FORMAT`), ``version``
+    (:data:`LOG_FORMAT_VERSION`), ``robot_name``, ``joint_names``,
+    ``plant_step``, ``control_period``, ``wall_time``, ``metadata``,
+    ``signals`` and ``columns`` (lists of ``{"name", "width"}``, ``width``
+    None for a 1-D entry, k for an (N, k) one, written as ``name_1..name_k``)
+    and ``units`` (:data:`UNITS`, by column group).
+
+    Raises:
+        ParameterError: ``result.metadata`` is not JSON-able.
+    """
+    try:
+        metadata = json.loads(json.dumps(result.metadata, default=_json_default))
+    except (TypeError, ValueError) as exc:
+        raise ParameterError("metadata", result.metadata, f"must be JSON-able to be logged: {exc}") from exc
+    return {
+        "format": LOG_FORMAT,
+        "version": LOG_FORMAT_VERSION,
+        "robot_name": str(result.robot_name),
+        "joint_names": [str(name) for name in result.joint_names],
+        "plant_step": float(result.plant_step),
+        "control_period": float(result.control_period),
+        "wall_time": float(result.wall_time),
+        "metadata": metadata,
+        "signals": _layout(result.signals),
+        "columns": _layout(result.columns),
+        "units": dict(UNITS),
+    }
+
+
+def _log_columns(result: SimulationResult) -> dict[str, np.ndarray]:
+    """:meth:`SimulationResult.column_arrays`, checked: numeric 1-D columns of N rows, no name twice."""
+    rows = np.shape(result.t)[0]
+    seen: dict[str, str] = {}
+    for group in ("t", *STATE_COLUMNS, "energy"):
+        for name in [group] if group in ("t", "energy") else [f"{group}_{i + 1}" for i in range(result.n)]:
+            seen[name] = group
+    for kind, mapping in (("signals", result.signals), ("columns", result.columns)):
+        for name, value in mapping.items():
+            arr = np.asarray(value)
+            if arr.ndim not in (1, 2) or arr.shape[0] != rows or arr.dtype.kind not in "biuf":
+                raise ParameterError(
+                    f"{kind}[{name!r}]",
+                    f"{arr.dtype} array of shape {arr.shape}",
+                    f"a log column must be a numeric (N,) or (N, k) array, N = {rows} samples",
+                )
+            names = [name] if arr.ndim == 1 else [f"{name}_{i + 1}" for i in range(arr.shape[1])]
+            for col in names:
+                if col in seen:
+                    raise ParameterError(
+                        f"{kind}[{name!r}]", col, f"names the log column {col!r} of {seen[col]!r} again"
+                    )
+                seen[col] = name
+    columns = result.column_arrays()
+    for name, arr in columns.items():
+        if arr.shape != (rows,):
+            raise ParameterError(
+                name, f"array of shape {arr.shape}", f"a log column must have N = {rows} rows"
+            )
+    return columns
+
+
+def _arrow_type(arr: np.ndarray) -> pa.DataType:
+    import pyarrow as pa
+
+    return pa.from_numpy_dtype(arr.dtype)
+
+
+def log_schema(result: SimulationResult, columns: Mapping[str, np.ndarray] | None = None) -> pa.Schema:
+    """The Arrow schema of a result's log: one field per column, the header as metadata.
+
+    A writer of several row groups (``pyarrow.parquet.ParquetWriter``) can
+    open its file with the schema of the first chunk and write every chunk
+    (:func:`_arrow_table`) with it.
+
+    Args:
+        result: the run (its first chunk, for a chunked writer).
+        columns: its checked columns, when already at hand.
+
+    Returns:
+        The schema: fields named and typed like the columns (an ``int8``
+        column as ``int8``), metadata ``{HEADER_KEY: json(log_header(result))}``.
+
+    Raises:
+        ParameterError: as :meth:`SimulationResult.to_parquet`.
+    """
+    import pyarrow as pa
+
+    columns = _log_columns(result) if columns is None else columns
+    fields = [pa.field(name, _arrow_type(arr), nullable=False) for name, arr in columns.items()]
+    header = json.dumps(log_header(result), separators=(",", ":"))
+    return pa.schema(fields, metadata={HEADER_KEY: header.encode()})
+
+
+def _arrow_table(
+    columns: Mapping[str, np.ndarray], schema: pa.Schema | None = None, *, nan_as_null: bool = False
+) -> pa.Table:
+    """The columns as an Arrow table (NaN kept as a float, or as null with ``nan_as_null``)."""
+    import pyarrow as pa
+
+    arrays = [pa.array(np.ascontiguousarray(arr), from_pandas=nan_as_null) for arr in columns.values()]
+    if schema is not None:
+        return pa.Table.from_arrays(arrays, schema=schema)
+    return pa.Table.from_arrays(arrays, names=list(columns))
+
+
+def _write_csv(columns: Mapping[str, np.ndarray], sink: Any) -> None:
+    """Write the columns as CSV through pyarrow: NaN (a null) as an empty field."""
+    import pyarrow.csv as pacsv
+
+    pacsv.write_csv(_arrow_table(columns, nan_as_null=True), sink)
+
+
+def _csv_text(columns: Mapping[str, np.ndarray]) -> str:
+    """The CSV text :meth:`SimulationResult.to_csv` writes for these 1-D columns, in memory."""
+    import pyarrow as pa
+
+    sink = pa.BufferOutputStream()
+    _write_csv(columns, sink)
+    return sink.getvalue().to_pybytes().decode()
+
+
+# ---------------------------------------------------------------- reading
+
+
+def _log_kind(path: Path) -> str:
+    """``"parquet"`` or ``"csv"`` by the file's suffix; LogError for another suffix."""
+    name = path.name.lower()
+    if name.endswith(_PARQUET_SUFFIXES):
+        return "parquet"
+    if name.endswith(_CSV_SUFFIXES):
+        return "csv"
+    raise LogError(
+        path,
+        f"unknown log format {path.suffix or '(no suffix)'!r}: expected a .parquet, .pq or .csv file",
+    )
+
+
+def _existing(path: str | os.PathLike[str], format: str | None) -> tuple[Path, str]:
+    path = Path(path)
+    if format is None:
+        format = _log_kind(path)
+    elif format not in ("csv", "parquet"):
+        raise ParameterError("format", format, "must be 'csv', 'parquet' or None (from the suffix)")
+    if not path.is_file():
+        raise LogError(path, "log file not found", missing=[str(path)])
+    return path, format
+
+
+def _parse_header(metadata: Mapping[bytes, bytes] | None, path: Path) -> dict[str, Any] | None:
+    """The log header in Parquet schema metadata, checked; None when there is none."""
+    raw = (metadata or {}).get(HEADER_KEY)
+    if raw is None:
         return None
-    formats, lists = [], []
-    for name in names:
-        arr = np.asarray(columns[name])
-        if arr.ndim != 1:
-            return None
-        if arr.dtype == np.float64:
-            formats.append("%.10g")
-        elif arr.dtype.kind in "iu":
-            formats.append("%d")
+    try:
+        header = json.loads(raw)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise LogError(path, f"its {HEADER_KEY.decode()!r} metadata is not JSON: {exc}") from exc
+    if not isinstance(header, dict) or header.get("format") != LOG_FORMAT:
+        raise LogError(path, f"its {HEADER_KEY.decode()!r} metadata is not a {LOG_FORMAT!r} header")
+    version = header.get("version")
+    if not isinstance(version, int) or not 1 <= version <= LOG_FORMAT_VERSION:
+        raise LogError(
+            path, f"its log header has version {version!r}; this version reads 1..{LOG_FORMAT_VERSION}"
+        )
+    for key, kind in (
+        ("robot_name", str),
+        ("joint_names", list),
+        ("plant_step", (int, float)),
+        ("control_period", (int, float)),
+        ("wall_time", (int, float)),
+        ("metadata", dict),
+        ("signals", list),
+        ("columns", list),
+    ):
+        if not isinstance(header.get(key), kind):
+            raise LogError(path, f"its log header's {key!r} is {header.get(key)!r}", missing=[key])
+    return header
+
+
+def read_log_header(path: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The header of a Parquet log (see :func:`log_header`), read from its footer alone.
+
+    Returns:
+        The header, or None for a Parquet file without one (or a CSV log:
+        a CSV carries none).
+
+    Raises:
+        LogError: the file is missing, of an unknown kind, not Parquet, or
+            its header is not one this version reads.
+    """
+    path, kind = _existing(path, None)
+    if kind == "csv":
+        return None
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        schema = pq.read_schema(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise LogError(path, f"is not a readable Parquet file: {exc}") from exc
+    return _parse_header(schema.metadata, path)
+
+
+def _csv_table(path: Path) -> pa.Table:
+    """The CSV file as an Arrow table, every column of numbers as float64.
+
+    A CSV does not tell a float column of whole numbers from an integer
+    column: both are read as float64, so that floats come back bit for bit
+    (``-0`` as -0.0) and integers exactly up to 2**53. Which columns hold
+    numbers (or only empty fields) is pyarrow's inference on the first block
+    of the file; ``true``/``false`` columns stay bool, others are refused
+    by :func:`_numpy_columns`.
+    """
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    def numeric(kind: pa.DataType) -> bool:
+        return pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_null(kind)
+
+    try:
+        with pacsv.open_csv(path) as reader:
+            first = reader.schema
+        types = {f.name: pa.float64() for f in first if numeric(f.type)}
+        return pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(column_types=types))
+    except (OSError, pa.ArrowException) as exc:
+        raise LogError(path, f"is not a readable CSV log: {exc}") from exc
+
+
+def _numpy_columns(table: pa.Table, path: Path) -> dict[str, np.ndarray]:
+    """Each column of the table as a read-only 1-D numpy array (floats and integers with nulls: NaN)."""
+    import pyarrow as pa
+
+    names = table.column_names
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise LogError(path, f"has the column(s) {', '.join(twice)} more than once")
+    out: dict[str, np.ndarray] = {}
+    for name, col in zip(names, table.columns, strict=True):
+        kind = col.type
+        if pa.types.is_null(kind):  # a column of empty fields
+            arr = np.full(len(col), np.nan)
+        elif pa.types.is_floating(kind) or pa.types.is_integer(kind):
+            arr = col.to_numpy()  # NaN for the nulls (an integer column then becomes float64)
+        elif pa.types.is_boolean(kind) and col.null_count == 0:
+            arr = col.to_numpy()
         else:
-            return None
-        lists.append(arr.tolist())
-    row = ",".join(formats)
-    lines = [",".join(names)]
-    lines.extend(row % values for values in zip(*lists, strict=True))
-    text = "\n".join(lines) + "\n"
-    return _NAN_FIELD.sub(r"\1", text) if "nan" in text else text
+            what = f"{kind} with empty fields" if pa.types.is_boolean(kind) else str(kind)
+            raise LogError(path, f"its column {name!r} is not numeric ({what})", missing=[])
+        arr.setflags(write=False)
+        out[name] = arr
+    return out
+
+
+def read_log_columns(
+    path: str | os.PathLike[str], format: str | None = None
+) -> tuple[dict[str, np.ndarray], dict[str, Any] | None]:
+    """The columns of a CSV or Parquet log file as they are in it, and its header.
+
+    The columns are not checked to make a log (:func:`read_log` does
+    that): a reader of some of them (the replay) can check its own.
+
+    Args:
+        path: the file.
+        format: ``"csv"`` or ``"parquet"``; None: by the suffix
+            (``.parquet``/``.pq``, ``.csv``/``.csv.gz``).
+
+    Returns:
+        (name -> read-only 1-D array in the file's order, the Parquet
+        header or None).
+
+    Raises:
+        LogError: the suffix is unknown, the file is missing or not
+            readable as the format, or has a non-numeric or repeated column.
+        ParameterError: ``format`` is another string.
+    """
+    path, kind = _existing(path, format)
+    import pyarrow as pa
+
+    if kind == "csv":
+        return _numpy_columns(_csv_table(path), path), None
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as exc:
+        raise LogError(path, f"is not a readable Parquet file: {exc}") from exc
+    return _numpy_columns(table, path), _parse_header(table.schema.metadata, path)
+
+
+def _stack(cols: Mapping[str, np.ndarray], names: list[str], rows: int, dtype: Any = None) -> np.ndarray:
+    """The named 1-D columns side by side, (rows, len(names)), read-only."""
+    arr = np.empty((rows, len(names)), dtype=dtype or np.result_type(*(cols[c] for c in names)))
+    for i, name in enumerate(names):
+        arr[:, i] = cols[name]
+    arr.setflags(write=False)
+    return arr
+
+
+def _result_from_columns(
+    cols: dict[str, np.ndarray], header: dict[str, Any] | None, path: Path
+) -> SimulationResult:
+    """A result from a log's columns and its header (None: the defaults of :meth:`SimulationResult.read_csv`)."""
+    if "t" not in cols:
+        raise LogError(path, "is not a run log: it has no time column t", missing=["t"])
+    rows = cols["t"].shape[0]
+    if header is not None:
+        n = len(header["joint_names"])
+    else:
+        q_idx = [int(m.group(1)) for c in cols if (m := re.fullmatch(r"q_([1-9]\d*)", c))]
+        if not q_idx:
+            raise LogError(path, "is not a run log: it has no joint position columns q_1, q_2, ...", ["q_1"])
+        n = max(q_idx)
+    groups = {g: [f"{g}_{i}" for i in range(1, n + 1)] for g in STATE_COLUMNS}
+    layout: dict[str, list[dict[str, Any]]] = {"signals": [], "columns": []}
+    if header is not None:
+        layout = {key: header[key] for key in layout}
+    numeric = ["t", *(c for names in groups.values() for c in names), "energy"]
+    wanted = numeric[1:]
+    for key in layout:
+        for entry in layout[key]:
+            width = entry.get("width") if isinstance(entry, dict) else None
+            if (
+                not isinstance(entry, dict)
+                or not isinstance(entry.get("name"), str)
+                or not (width is None or (type(width) is int and width >= 1))
+            ):
+                raise LogError(path, f"its log header's {key!r} has the entry {entry!r}", missing=[key])
+            name = entry["name"]
+            wanted += [name] if width is None else [f"{name}_{i}" for i in range(1, width + 1)]
+    missing = [c for c in wanted if c not in cols]
+    if missing:
+        raise LogError(
+            path, f"is not a complete run log: it lacks the column(s) {', '.join(missing)}", missing
+        )
+    for name in numeric:
+        if cols[name].dtype.kind not in "iuf":
+            raise LogError(path, f"its column {name!r} must hold numbers, not {cols[name].dtype}", missing=[])
+
+    def floats(name: str) -> np.ndarray:
+        arr = cols[name] if cols[name].dtype == np.float64 else cols[name].astype(np.float64)
+        arr.setflags(write=False)
+        return arr
+
+    state = {g: _stack(cols, names, rows, np.float64) for g, names in groups.items()}
+    parts: dict[str, dict[str, np.ndarray]] = {"signals": {}, "columns": {}}
+    used = {"t", *wanted}
+    for key, entries in layout.items():
+        for entry in entries:
+            name, width = entry["name"], entry.get("width")
+            if width is None:
+                parts[key][name] = cols[name]
+            else:
+                parts[key][name] = _stack(cols, [f"{name}_{i}" for i in range(1, width + 1)], rows)
+    for name, arr in cols.items():  # columns no header names: 1-D further columns
+        if name not in used:
+            parts["columns"][name] = arr
+    if header is None:
+        described: dict[str, Any] = {
+            "robot_name": "",
+            "joint_names": (),
+            "plant_step": math.nan,
+            "control_period": math.nan,
+            "wall_time": 0.0,
+            "metadata": {},
+        }
+    else:
+        described = {
+            "robot_name": header["robot_name"],
+            "joint_names": tuple(str(name) for name in header["joint_names"]),
+            "plant_step": float(header["plant_step"]),
+            "control_period": float(header["control_period"]),
+            "wall_time": float(header["wall_time"]),
+            "metadata": header["metadata"],
+        }
+    return SimulationResult(
+        t=floats("t"),
+        energy=floats("energy"),
+        **state,
+        signals=parts["signals"],
+        columns=parts["columns"],
+        **described,
+    )
+
+
+def read_log(path: str | os.PathLike[str]) -> SimulationResult:
+    """Read a log file by its suffix: ``.parquet``/``.pq`` as
+    :meth:`SimulationResult.read_parquet`, ``.csv`` (or ``.csv.gz``) as
+    :meth:`SimulationResult.read_csv`.
+
+    Raises:
+        LogError: the suffix is another, or the file is missing, unreadable
+            or not a log; the message and ``.path`` name the file.
+    """
+    path = Path(path)
+    if _log_kind(path) == "parquet":
+        return SimulationResult.read_parquet(path)
+    return SimulationResult.read_csv(path)

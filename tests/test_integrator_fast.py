@@ -5,11 +5,13 @@ Euler step written out operation by operation (as in the first
 implementation, here as an independent check) up to round-off, for every
 friction configuration; Störmer-Verlet must converge at second order, also
 through a contact force that switches on; the loop's contact torques must be
-the bound schedule's numbers bit for bit; the CSV writer must write pandas'
-file byte for byte.
+the bound schedule's numbers bit for bit; the CSV writer's floats must read
+back bit for bit, NaN as an empty field.
 """
 
 from __future__ import annotations
+
+import io
 
 import numpy as np
 import pandas as pd
@@ -19,7 +21,8 @@ import pytest
 from elasticjoint import CoulombViscousFriction, SemiImplicitEuler, State, simulate
 from elasticjoint.contacts import ContactSchedule, PointForce, report_contacts
 from elasticjoint.integrator import StormerVerlet, make_integrator
-from elasticjoint.simulation import PointForceTorque, _csv_text
+from elasticjoint.result import _csv_text
+from elasticjoint.simulation import PointForceTorque
 
 Q0 = np.array([0.3, 0.2, 0.5])
 STATE = State(Q0, np.array([1.0, 0.0, -1.0]), Q0 + np.array([0.01, -0.01, 0.02]), np.array([0.0, 0.5, 0.0]))
@@ -140,7 +143,7 @@ def test_point_force_torque_is_the_bound_schedule_bit_for_bit(elbow, rng):
             np.testing.assert_array_equal(fn(t, q), bound(t, q))
 
 
-def test_csv_text_is_pandas_output(rng):
+def test_csv_text_round_trips_floats(rng):
     cols = {
         "t": np.arange(50) * 1e-3,
         "x_1": rng.normal(size=50) * 10.0 ** rng.integers(-12, 12, size=50),
@@ -148,5 +151,21 @@ def test_csv_text_is_pandas_output(rng):
         "gap": np.where(rng.normal(size=50) > 0, np.nan, 1.5),
         "edge": np.array([0.0, -0.0, np.inf, -np.inf, 1e-300, 123456789012.5] * 8 + [0.1, 2.0]),
     }
-    assert _csv_text(cols) == pd.DataFrame(cols).to_csv(index=False, float_format="%.10g")
-    assert _csv_text({"a,b": np.zeros(2)}) is None  # names pandas would quote: pandas writes them
+    text = _csv_text(cols)
+    lines = text.split("\n")
+    assert lines[0] == '"t","x_1","flag","gap","edge"' and lines[-1] == "" and len(lines) == 52
+    rows = [line.split(",") for line in lines[1:-1]]
+    assert all(len(row) == 5 for row in rows)
+    for j, (name, arr) in enumerate(cols.items()):
+        fields = [row[j] for row in rows]
+        if arr.dtype.kind == "i":
+            assert fields == [str(v) for v in arr.tolist()], name  # integers as integers
+            continue
+        assert [f == "" for f in fields] == np.isnan(arr).tolist(), name  # NaN: an empty field
+        back = np.array([float(f) if f else np.nan for f in fields])
+        assert back.tobytes() == arr.tobytes(), name  # the same doubles, -0.0 and inf included
+    pd.testing.assert_frame_equal(
+        pd.read_csv(io.StringIO(text)), pd.DataFrame(cols), check_dtype=False, rtol=1e-15, atol=1e-300
+    )
+    # a name with a comma is quoted, and read back
+    assert list(pd.read_csv(io.StringIO(_csv_text({"a,b": np.zeros(2)}))).columns) == ["a,b"]
