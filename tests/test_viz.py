@@ -40,6 +40,11 @@ def logs(run, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def parquet_log(run, tmp_path_factory):
+    return run.result.to_parquet(tmp_path_factory.mktemp("pq") / "ideal.parquet")
+
+
+@pytest.fixture(scope="module")
 def replay(run, tmp_path_factory):
     path = viz.write_replay(run, tmp_path_factory.mktemp("html") / "replay.html")
     return path, viz.scene_commands(path)
@@ -205,6 +210,55 @@ def test_cli_replay_of_csv_and_npz_logs(logs, tmp_path, capsys):
         assert anim["animations"][0]["clip"]["fps"] == 20
 
 
+def test_cli_replay_of_a_parquet_log(logs, parquet_log, tmp_path, capsys):
+    pages = {}
+    for log in (logs[0], parquet_log):
+        out = tmp_path / f"{log.suffix[1:]}.html"
+        assert cli_main(["replay", str(log), "--html", str(out), "--fps", "20"]) == 0
+        assert f"wrote {out}" in capsys.readouterr().out
+        pages[log.suffix] = viz.scene_commands(out)
+    commands = pages[".parquet"]
+    assert len(objects(commands, ROBOT_VISUALS)) == 4
+    tracks, anim = animations(commands)
+    assert anim["animations"][0]["clip"]["fps"] == 20
+    # the same animation as from the CSV log, but the |sigma| gauge: the Parquet log names its
+    # scenario, whose threshold eps scales the gauge (a CSV's is the smallest flagged |sigma|)
+    from_csv = animations(pages[".csv"])[0]
+    gauge = [p for p in tracks if "/gauge/" in p]
+    assert len(tracks) > 20 and len(gauge) == 1
+    assert {p: k for p, k in tracks.items() if p not in gauge} == {
+        p: k for p, k in from_csv.items() if p not in gauge
+    }
+    on = [k for k in tracks[viz._HUD + "/on"][".visible"] if k["value"]]
+    assert on[0]["time"] / 20 == pytest.approx(3.002)
+    # the Parquet log names its robot and its scenario's title
+    text = (tmp_path / "parquet.html").read_text()
+    assert "<title>elasticjoint replay: Ideal conditions (elbow3r)</title>" in text
+    assert viz.replay_command(parquet_log, tmp_path / "p.html", robot="panda").is_file()
+
+
+@pytest.mark.parametrize(
+    ("drop", "missing"),
+    [
+        (["q_3"], ["q_3"]),
+        (["t"], ["t"]),
+        (["collision", "sigma"], ["collision", "sigma"]),
+        (["tip_x"], ["tip_x"]),
+    ],
+)
+def test_parquet_log_with_missing_columns(parquet_log, tmp_path, drop, missing):
+    import pyarrow.parquet as pq
+
+    bad = tmp_path / "bad.parquet"
+    pq.write_table(pq.read_table(parquet_log).drop_columns(drop), bad)
+    with pytest.raises(LogFormatError) as err:
+        viz.replay_command(bad, tmp_path / "bad.html")
+    for name in missing:
+        assert name in str(err.value)
+    assert err.value.missing == missing
+    assert not (tmp_path / "bad.html").exists()
+
+
 def test_python_m_viz_replay(logs, tmp_path):
     out = tmp_path / "m.html"
     proc = subprocess.run(
@@ -292,8 +346,13 @@ def test_unreadable_logs(tmp_path):
         viz.write_replay(tmp_path / "nope.csv", tmp_path / "x.html")
     other = tmp_path / "log.json"
     other.write_text("{}")
-    with pytest.raises(LogFormatError, match="expected a .csv or .npz"):
+    with pytest.raises(LogFormatError, match="expected a .csv, .parquet or .npz"):
         viz.write_replay(other, tmp_path / "x.html")
+    broken = tmp_path / "log.parquet"
+    broken.write_text("t,q_1\n0,0\n")
+    with pytest.raises(LogFormatError, match="not a readable Parquet file") as err:
+        viz.write_replay(broken, tmp_path / "x.html")
+    assert err.value.path == broken
 
 
 # ------------------------------------------------------------------- the live view

@@ -1,7 +1,7 @@
 """3-D views of a run on Meshcat: a live viewer and a self-contained HTML replay.
 
 Two ways to look at a run (a :class:`~elasticjoint.scenarios.ScenarioRun`, a
-:class:`~elasticjoint.simulation.SimulationResult`, or a CSV/NPZ log written by
+:class:`~elasticjoint.simulation.SimulationResult`, or a CSV/Parquet/NPZ log written by
 ``elasticjoint reproduce``):
 
 * :func:`play` starts a Meshcat server on 127.0.0.1, prints its URL and

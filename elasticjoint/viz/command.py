@@ -24,7 +24,9 @@ def _main(argv: Sequence[str] | None = None) -> int:
     shot.add_argument("png", type=Path)
     shot.add_argument("--time", type=float, default=None, help="simulated time to show [s] (default: 0)")
     shot.add_argument("--size", default="1280x800", help="window size WxH (default 1280x800)")
-    rep = sub.add_parser("replay", help="write an HTML replay of a CSV/NPZ log (as 'elasticjoint replay')")
+    rep = sub.add_parser(
+        "replay", help="write an HTML replay of a CSV/Parquet/NPZ log (as 'elasticjoint replay')"
+    )
     rep.add_argument("log", type=Path)
     rep.add_argument("html", type=Path)
     rep.add_argument("--robot", default="elbow3r")

@@ -1,4 +1,4 @@
-"""Reading a run, a result or a CSV/NPZ log into what a replay draws (:class:`ReplayData`),
+"""Reading a run, a result or a CSV/Parquet/NPZ log into what a replay draws (:class:`ReplayData`),
 with the :class:`~elasticjoint.errors.LogFormatError` checks of the columns."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import LogFormatError, ParameterError
+from ..errors import LogError, LogFormatError, ParameterError
 
 
 @dataclass
@@ -79,13 +79,43 @@ def _columns_of(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], str
     if isinstance(source, (str, os.PathLike)):
         return _read_log(Path(source))
     raise ParameterError(
-        "run", type(source).__name__, "must be a ScenarioRun, a SimulationResult or a CSV/NPZ log path"
+        "run",
+        type(source).__name__,
+        "must be a ScenarioRun, a SimulationResult or a CSV/Parquet/NPZ log path",
     )
+
+
+#: Suffixes read as CSV (pyarrow unzips ``.gz``) and as Parquet.
+_CSV_SUFFIXES = (".csv", ".txt", ".gz")
+_PARQUET_SUFFIXES = (".parquet", ".pq")
+
+
+def _log_meta(header: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The replay's metadata of a Parquet log's header (robot, joints, run metadata); {} without one."""
+    if header is None:
+        return {}
+    return {
+        "robot_name": header["robot_name"],
+        "joint_names": list(header["joint_names"]),
+        "metadata": dict(header["metadata"]),
+    }
+
+
+def _log_robot_name(path: Path) -> str | None:
+    """The robot a Parquet or NPZ log names (None for a CSV log, which names none)."""
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        return _read_log(path)[1].get("robot_name") or None
+    if suffix in _PARQUET_SUFFIXES:
+        from ..result import read_log_header
+
+        return _log_meta(read_log_header(path)).get("robot_name") or None
+    return None
 
 
 def _read_log(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any], str]:
     if not path.is_file():
-        raise LogFormatError(f"log file not found: {str(path)!r}", missing=[str(path)])
+        raise LogError(path, "log file not found", missing=[str(path)])
     suffix = path.suffix.lower()
     if suffix == ".npz":
         try:
@@ -101,21 +131,14 @@ def _read_log(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any], str]:
             except json.JSONDecodeError as exc:
                 raise LogFormatError(f"{str(path)!r}: its __meta__ is not JSON: {exc}", ["__meta__"]) from exc
         return cols, meta, str(path)
-    if suffix in (".csv", ".txt", ".gz") or path.name.endswith(".csv.gz"):
-        import pandas as pd
+    if suffix in _CSV_SUFFIXES or suffix in _PARQUET_SUFFIXES:
+        from ..result import read_log_columns
 
-        try:
-            df = pd.read_csv(path)
-        except (OSError, ValueError) as exc:
-            raise LogFormatError(f"cannot read CSV log {str(path)!r}: {exc}") from exc
-        cols = {}
-        for name in df.columns:
-            arr = pd.to_numeric(df[name], errors="coerce").to_numpy(dtype=float)
-            cols[str(name)] = arr
-        return cols, {}, str(path)
+        cols, header = read_log_columns(path, format="parquet" if suffix in _PARQUET_SUFFIXES else "csv")
+        return dict(cols), _log_meta(header), str(path)
     raise LogFormatError(
-        f"{str(path)!r}: unknown log format {suffix or '(no extension)'!r}; expected a .csv or .npz "
-        "file written by 'elasticjoint reproduce'"
+        f"{str(path)!r}: unknown log format {suffix or '(no extension)'!r}; expected a .csv, .parquet "
+        "or .npz file written by 'elasticjoint reproduce'"
     )
 
 
@@ -140,7 +163,7 @@ def load_replay_data(
     threshold: float | None = None,
     robot_name: str | None = None,
 ) -> ReplayData:
-    """Read what a replay needs from a run, a result, a CSV/NPZ log or a mapping of columns.
+    """Read what a replay needs from a run, a result, a CSV/Parquet/NPZ log or a mapping of columns.
 
     Required: ``t``, ``q_1 .. q_n`` (``n`` the robot's joint count, when
     given) and the detector's state: the ``collision`` column, or ``sigma``

@@ -92,7 +92,7 @@ def play(
     run is complete before the first frame.
 
     Args:
-        run_or_result: a ScenarioRun, a SimulationResult or a CSV/NPZ log path.
+        run_or_result: a ScenarioRun, a SimulationResult or a CSV/Parquet/NPZ log path.
         speed: playback speed (2.0: twice as fast as real time), > 0.
         robot: as for :func:`write_replay`.
         fps: frames per simulated second.

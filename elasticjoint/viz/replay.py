@@ -14,7 +14,7 @@ from typing import Any
 
 from ..errors import ElasticJointError
 from .common import _meshcat
-from .data import _prepare, _read_log
+from .data import _log_robot_name, _prepare
 from .scene import _Scene
 
 _ANIMATED_KEYS = ("visible", "position", "quaternion", "scale")
@@ -243,10 +243,11 @@ def write_replay(
     Args:
         run_or_result_or_path: a :class:`~elasticjoint.scenarios.ScenarioRun`,
             a :class:`~elasticjoint.simulation.SimulationResult`, or the path
-            of a CSV or NPZ log written by ``elasticjoint reproduce``.
+            of a CSV, Parquet or NPZ log written by ``elasticjoint reproduce``
+            (or :meth:`~elasticjoint.result.SimulationResult.to_parquet`).
         html_path: the file to write (its directory is created).
         robot: an :class:`~elasticjoint.robot.ElasticRobot` or a robot name;
-            default: the one the run or the NPZ log names, else ``"elbow3r"``.
+            default: the one the run or the Parquet/NPZ log names, else ``"elbow3r"``.
         fps: frames per simulated second of the animation (the log is
             subsampled to it; detections and force on/off times keep the
             log's resolution).
@@ -291,17 +292,13 @@ def replay_command(
     fps: float = 30.0,
     threshold: float | None = None,
 ) -> Path:
-    """``elasticjoint replay LOG --html HTML``: write the replay of a CSV/NPZ log.
+    """``elasticjoint replay LOG --html HTML``: write the replay of a CSV, Parquet or NPZ log.
 
-    An NPZ log's own robot name (its metadata) wins over ``robot``, which
-    names the robot of a CSV log (CSV logs do not record it).
+    A Parquet or NPZ log's own robot name (its metadata) wins over
+    ``robot``, which names the robot of a CSV log (CSV logs do not record it).
     """
     path = Path(log)
-    name = robot
-    if path.suffix.lower() == ".npz" and path.is_file():
-        _, meta, _ = _read_log(path)
-        if meta.get("robot_name"):
-            name = meta["robot_name"]
+    name = (_log_robot_name(path) if path.is_file() else None) or robot
     return write_replay(path, html, robot=name, fps=fps, threshold=threshold)
 
 
