@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     doc.add_argument("--output", "-o", type=Path, default=Path("docs/REPRODUCTION.md"))
 
     rpl = sub.add_parser("replay", help="write a self-contained HTML replay of a run log")
-    rpl.add_argument("log", type=Path, help="a CSV or NPZ log written by 'elasticjoint reproduce'")
+    rpl.add_argument("log", type=Path, help="a CSV, Parquet or NPZ log written by 'elasticjoint reproduce'")
     rpl.add_argument("--html", type=Path, required=True, help="the HTML file to write")
     rpl.add_argument("--robot", default="elbow3r", help="robot name (default: elbow3r)")
     rpl.add_argument("--fps", type=float, default=30.0, help="animation frame rate (default 30)")
@@ -89,6 +89,7 @@ def reproduce(
             bar.set_postfix_str(name)
         run = runs[name]
         run.result.to_csv(out / f"{name}.csv")
+        run.result.to_parquet(out / f"{name}.parquet")
         if npz:
             run.result.to_npz(out / f"{name}.npz")
         if view:
