@@ -25,8 +25,8 @@ if str(ROOT) not in sys.path:  # run from a checkout without installing
 
 import elasticjoint as ej  # noqa: E402
 from elasticjoint.control import MotorPDController  # noqa: E402
-from elasticjoint.scenarios import SCENARIOS  # noqa: E402
-from elasticjoint.trajectory import report_joint_trajectory  # noqa: E402
+from elasticjoint.experiments import SCENARIOS  # noqa: E402
+from elasticjoint.trajectories import report_joint_trajectory  # noqa: E402
 
 
 @dataclass

@@ -27,8 +27,8 @@ from _common import ROOT, Section, ideal_case
 
 import elasticjoint as ej
 from elasticjoint.batch import default_threads, run_scenarios_batch, simulate_batch
+from elasticjoint.experiments import SCENARIOS, expand_cases, run_scenario
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.scenarios import SCENARIOS, expand_cases, run_scenario
 
 FRICTIONS = (0.8, 2.0, 5.0, 10.0)
 

@@ -20,8 +20,8 @@ from _common import Section, ideal_case, interleaved, us
 from baseline import StraightforwardEnergyResidual, straightforward_simulate
 
 import elasticjoint as ej
+from elasticjoint.experiments import SCENARIOS, run_scenario
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.scenarios import SCENARIOS, run_scenario
 
 
 def run(quick: bool = False, energy_update: float | None = None) -> Section:

@@ -23,9 +23,10 @@ import pinocchio as pin
 
 import elasticjoint as ej
 from elasticjoint.contacts import PointForce
+from elasticjoint.experiments import run_study
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.planning import CartesianWaypointPath, cartesian_trajectory, joint_trajectory, run_study
 from elasticjoint.sensors import Measurement
+from elasticjoint.trajectories import CartesianWaypointPath, cartesian_trajectory, joint_trajectory
 
 READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
 TARGET_US = 20.0
@@ -35,7 +36,7 @@ def measurements(robot: ej.ElasticRobot) -> tuple[list[Measurement], list[np.nda
     """The samples of a 2 s move (all joints, 0.3-0.6 rad), as the monitor saw them."""
     goal = READY + np.array([0.6, 0.3, -0.3, 0.4, 0.3, 0.3, -0.4])
     traj = joint_trajectory([READY, READY, goal], [0.0, 0.2, 2.0], robot=robot)
-    res = run_study(robot, traj, [])
+    res = run_study(robot, traj, []).result
     ms = [Measurement(t=float(t), q=q.copy(), dq=dq.copy(), theta=th.copy(), dtheta=dth.copy(), tau_J=tj.copy())
           for t, q, dq, th, dth, tj in zip(res.t, res.q, res.dq, res.theta, res.dtheta, res.tau_J, strict=True)]
     # update(t_k, m_k, tau) takes the torque held over the period that ended at t_k
@@ -105,7 +106,8 @@ def main() -> None:
                 PointForce("panda_hand", (0.0, 20.0, 0.0), 0.55 * duration, 0.62 * duration,
                            offset=(0.0, 0.0, 0.05), label="hand")]
     t0 = time.perf_counter()
-    res = run_study(robot, traj, contacts)
+    run = run_study(robot, traj, contacts)
+    res = run.result
     t_study = time.perf_counter() - t0
     steps = int(round(duration / res.plant_step))
     print(f"   inverse kinematics (RK4 CLIK, {traj.t.size} samples):  {t_ik:6.2f} s")
@@ -118,8 +120,8 @@ def main() -> None:
     print(f"   the same loop with a constant torque, no monitor, no contacts: {t_bare:6.2f} s "
           f"(run_study's loop is {res.wall_time / bare_run.wall_time:.2f} x)")
     print("   detections: " + ", ".join(
-        f"{d['label']} at {d['first_detection']:.3f} s" if d["detected"] else f"{d['label']} missed"
-        for d in res.metadata["detections"]))
+        f"{c.label} at {c.first_detection:.3f} s" if c.detected else f"{c.label} missed"
+        for c in run.contacts))
 
 
 if __name__ == "__main__":

@@ -32,8 +32,8 @@ Any other controller, external torque or monitor is called variant by
 variant, as ``simulate`` would (correct, not faster).
 
 :func:`run_scenarios_batch` runs named scenarios this way and returns the
-same :class:`~elasticjoint.scenarios.ScenarioRun` objects as
-:func:`~elasticjoint.scenarios.run_scenario`: it lets ``run_scenario`` build
+same :class:`~elasticjoint.experiments.ScenarioRun` objects as
+:func:`~elasticjoint.experiments.run_scenario`: it lets ``run_scenario`` build
 each case and post-process its result exactly as it always does, and only
 replaces the simulation step by the batch.
 """
@@ -910,14 +910,14 @@ def run_scenarios_batch(
     num_threads: int | None = None,
     progress: bool = False,
 ) -> list[Any]:
-    """Run scenarios (names or :class:`~elasticjoint.scenarios.Scenario` objects) in one batch.
+    """Run scenarios (names or :class:`~elasticjoint.experiments.Scenario` objects) in one batch.
 
-    Returns the :class:`~elasticjoint.scenarios.ScenarioRun` of each, as
-    :func:`~elasticjoint.scenarios.run_scenario` returns it (same set-up, same
+    Returns the :class:`~elasticjoint.experiments.ScenarioRun` of each, as
+    :func:`~elasticjoint.experiments.run_scenario` returns it (same set-up, same
     post-processing; the simulations run together through :func:`simulate_batch`).
     Scenarios with other durations or rates than the first run in batches of their own.
     """
-    from .scenarios import run_scenario
+    from .experiments import run_scenario
 
     items = list(scenarios)
     calls: list[dict[str, Any]] = []

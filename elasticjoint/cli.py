@@ -73,17 +73,14 @@ def reproduce(
     speed: float = 1.0,
 ) -> dict[str, Any]:
     """Run cases, write logs, figures and summary.json into ``out``; return the summary."""
-    from .scenarios import PHASES, expand_cases, run_scenario
+    from . import experiments
+    from .experiments import PHASES, expand_cases
 
     names = expand_cases(cases or ["all"])
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    if len(names) > 1:  # several cases: simulated together, in lockstep (elasticjoint.batch)
-        from .batch import run_scenarios_batch
-
-        runs = dict(zip(names, run_scenarios_batch(names, progress=progress), strict=True))
-    else:
-        runs = {name: run_scenario(name, progress=progress) for name in names}
+    # every case in one list: the engine simulates those that can share a batch together
+    runs = dict(zip(names, experiments.run_scenarios(names, progress=progress), strict=True))
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -102,11 +99,10 @@ def reproduce(
             play(run, speed=speed)
     written: list[str] = []
     if figures:
-        from .plotting import write_figures
+        from .plotting import write_figures, write_momentum_figure
 
         written = [p.name for p in write_figures(runs, out)]
         if "ideal" in runs and runs["ideal"].momentum is not None:
-            from .momentum_figure import write_momentum_figure
 
             written.append(Path(write_momentum_figure(runs["ideal"], out)).name)
     summary = {
@@ -142,7 +138,7 @@ def _json_default(x: Any) -> Any:
 
 def _cmd_list() -> None:
     from .catalog import available_robots
-    from .scenarios import CASE_GROUPS, SCENARIOS
+    from .experiments import CASE_GROUPS, SCENARIOS
 
     print("cases:")
     for name, s in SCENARIOS.items():

@@ -69,7 +69,7 @@ class MotorPDController:
         robot: the controller's model of the robot (gravity, B, K_J).
         trajectory: desired joint trajectory with arrays ``t`` (uniform grid [s]),
             ``q``, ``dq``, ``ddq`` (and ``d3q`` for ``feedforward="full"``), and a
-            ``sample(times)`` method (see :mod:`elasticjoint.trajectory`).
+            ``sample(times)`` method (see :mod:`elasticjoint.trajectories`).
         gains: :class:`ControlGains`.
         feedforward: ``"gravity"`` (eq. 22, the report's law) or ``"full"``.
 

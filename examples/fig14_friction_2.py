@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
+from elasticjoint.experiments import run_scenario
 from elasticjoint.plotting import plot_overview
-from elasticjoint.scenarios import run_scenario
 
 if __name__ == "__main__":
     out = Path(__file__).parent / "output"

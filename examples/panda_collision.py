@@ -21,13 +21,9 @@ import numpy as np
 
 import elasticjoint as ej
 from elasticjoint.contacts import PointForce
-from elasticjoint.planning import (
-    CartesianWaypointPath,
-    cartesian_trajectory,
-    motor_pd_gains,
-    plot_study,
-    run_study,
-)
+from elasticjoint.experiments import motor_pd_gains, run_study
+from elasticjoint.plotting import plot_study
+from elasticjoint.trajectories import CartesianWaypointPath, cartesian_trajectory
 from elasticjoint.viz import write_replay
 
 OUT = Path(__file__).parent / "output"
@@ -54,12 +50,12 @@ def main() -> None:
     gains = motor_pd_gains(robot, trajectory.q[0], bandwidth=20.0)
     run = run_study(robot, trajectory, contacts, gains=gains, threshold=THRESHOLD)
 
-    print(f"simulated {run.t[-1]:g} s in {run.wall_time:.2f} s; IK tip error <= "
+    print(f"simulated {run.result.t[-1]:g} s in {run.result.wall_time:.2f} s; IK tip error <= "
           f"{trajectory.info['tip_error_max']:.1e} m")
-    for d in run.metadata["detections"]:
-        when = f"detected at {d['first_detection']:.3f} s" if d["detected"] else "NOT detected"
-        print(f"  {d['label']:8s} on {d['link']}, {d['start']:g}-{d['end']:g} s: {when}, "
-              f"peak |sigma| = {d['peak']:.2f} W")
+    for c in run.contacts:
+        when = f"detected at {c.first_detection:.3f} s" if c.detected else "NOT detected"
+        print(f"  {c.label:8s} on {c.link}, {c.start:g}-{c.end:g} s: {when}, "
+              f"peak |sigma| = {c.max_abs_sigma:.2f} W")
 
     OUT.mkdir(parents=True, exist_ok=True)
     png = OUT / "panda_collision.png"

@@ -8,7 +8,7 @@ Writes examples/output/replay_ideal.html: open it in any browser (from disk). It
 
 from pathlib import Path
 
-from elasticjoint.scenarios import run_scenario
+from elasticjoint.experiments import run_scenario
 from elasticjoint.viz import write_replay
 
 if __name__ == "__main__":

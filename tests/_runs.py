@@ -2,7 +2,7 @@
 
 A 30 s run of the report's scenario costs a few seconds, so the full ideal case
 is run once (:func:`ideal_run`) and every test that needs it reads the same
-:class:`~elasticjoint.scenarios.ScenarioRun` (its arrays are read-only; tests
+:class:`~elasticjoint.experiments.ScenarioRun` (its arrays are read-only; tests
 must not change its dicts). The noisy and friction cases are run over 7 s only
 (phases A, B and the start of C), which is enough for what they are used for.
 
@@ -20,7 +20,7 @@ from functools import cache
 import numpy as np
 
 from elasticjoint import ElasticRobot, Measurement, load_robot
-from elasticjoint.scenarios import SCENARIOS, ScenarioRun, run_scenario
+from elasticjoint.experiments import SCENARIOS, ScenarioRun, run_scenario
 from elasticjoint.result import SimulationResult
 
 #: Duration of the shortened noisy / friction runs [s] (phases A, B, part of C).

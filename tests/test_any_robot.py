@@ -37,7 +37,8 @@ from elasticjoint import ElasticRobot, ModelError, ParameterError, State, load_r
 from elasticjoint.catalog import available_robots, describe_robot, example_robot_data_directory
 from elasticjoint.contacts import ContactSchedule, PointForce
 from elasticjoint.errors import ScheduleError
-from elasticjoint.planning import joint_trajectory, quiet_sigma, run_study
+from elasticjoint.experiments import quiet_sigma, run_study
+from elasticjoint.trajectories import joint_trajectory
 
 ROBOTS = Path(__file__).parents[1] / "robots"
 READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
@@ -318,10 +319,11 @@ def panda_move(panda):
 
 
 def test_quiet_sigma_while_the_panda_moves(panda, panda_move):
-    res = run_study(panda, panda_move, [])
+    run = run_study(panda, panda_move, [])
+    res = run.result
     sigma = np.abs(res.signals["sigma"])
     assert sigma.max() < 0.01, f"max |sigma| = {sigma.max():.3g} W with no contact"
-    assert res.metadata["events"] == []
+    assert run.events == {"sigma": []}
     # the PD of eq. 22 drives all 7 joints: it moves, lags, and settles
     assert np.ptp(res.q, axis=0).min() > 0.25
     assert np.abs(res.q - panda_move.q).max() < 0.1  # lag of the gravity-only feedforward [rad]
@@ -332,13 +334,14 @@ def test_quiet_sigma_while_the_panda_moves(panda, panda_move):
 def test_contact_on_a_moving_panda_link_is_detected(panda, panda_move):
     # forearm velocity at t = 1.15 s is about (0.11, 0.01, 0.06) m/s: push against it
     hit = PointForce("panda_link5", (-30.0, 0.0, -15.0), 0.9, 1.4, offset=(0.0, 0.0, -0.1), label="forearm")
-    res = run_study(panda, panda_move, [hit])
-    (d,) = res.metadata["detections"]
-    assert d["detected"]
-    assert d["delay"] <= 0.005, d
-    assert d["external_power_peak"] > 3.0
-    assert d["peak"] == pytest.approx(d["external_power_peak"], rel=0.02)
-    assert all(e["start"] > hit.start for e in res.metadata["events"])  # nothing before the hit
+    run = run_study(panda, panda_move, [hit])
+    res = run.result
+    (d,) = run.contacts
+    assert d.label == "forearm" and d.detected
+    assert d.detection_delay <= 0.005, d
+    assert d.max_abs_external_power > 3.0
+    assert d.max_abs_sigma == pytest.approx(d.max_abs_external_power, rel=0.02)
+    assert all(e.start > hit.start for e in run.events["sigma"])  # nothing before the hit
     assert quiet_sigma(res, [hit]) < 0.2
     assert np.abs(res.tau_ext[(res.t > 0.9) & (res.t < 1.4)]).max() > 1.0
 

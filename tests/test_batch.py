@@ -21,9 +21,9 @@ from elasticjoint import ParameterError, SensorModel, SimulationError, simulate
 from elasticjoint.batch import run_scenarios_batch, simulate_batch
 from elasticjoint.contacts import ContactSchedule, PointForce
 from elasticjoint.control import MotorPDController
+from elasticjoint.experiments import SCENARIOS, run_scenario
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.scenarios import SCENARIOS, run_scenario
-from elasticjoint.trajectory import report_joint_trajectory
+from elasticjoint.trajectories import report_joint_trajectory
 
 T = 0.3
 ATOL = {

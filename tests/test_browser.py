@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from elasticjoint import ElasticJointError, viz
-from elasticjoint.scenarios import SCENARIOS, run_scenario
+from elasticjoint.experiments import SCENARIOS, run_scenario
 
 CHROMIUM = viz.find_chromium()
 

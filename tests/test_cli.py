@@ -1,7 +1,7 @@
 """Tests of elasticjoint.cli: ``reproduce``, ``document``, ``list`` and ``--version``.
 
 ``reproduce --case ideal`` is run once for the module. So that the full ideal
-case is simulated only once per session, the CLI's ``run_scenario`` is served
+case is simulated only once per session, the CLI's ``run_scenarios`` is served
 the session's cached ideal run (tests/_runs.py) — the CLI still expands the
 case names, writes the CSV log and summary.json itself.
 """
@@ -27,20 +27,20 @@ PHASE_FIELDS = ("max_abs_sigma", "detected", "first_detection", "false_positive_
 
 @pytest.fixture(scope="module")
 def reproduced(tmp_path_factory):
-    """(return code, output dir, stdout, the names run_scenario was asked for)."""
-    import elasticjoint.scenarios as scenarios
+    """(return code, output dir, stdout, the names run_scenarios was asked for)."""
+    import elasticjoint.experiments as experiments
 
     out = tmp_path_factory.mktemp("reproduce")
     asked: list[str] = []
     cached = ideal_run()
 
-    def fake_run_scenario(name, robot=None, *, progress=False):
-        asked.append(name)
-        assert name == "ideal"
-        return cached
+    def fake_run_scenarios(names, robot=None, *, progress=False):
+        asked.extend(names)
+        assert list(names) == ["ideal"]
+        return [cached]
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(scenarios, "run_scenario", fake_run_scenario)
+        mp.setattr(experiments, "run_scenarios", fake_run_scenarios)
         buf = io.StringIO()
         with contextlib.redirect_stdout(buf):
             rc = main(["reproduce", "--case", "ideal", "--out", str(out), "--no-figures", "--quiet"])
@@ -88,7 +88,7 @@ def test_summary_json_has_the_per_phase_fields(reproduced):
     assert case["phases"]["B"]["detection_delay"] <= 0.005
     assert case["phases"]["D"]["detected"] is False and case["phases"]["D"]["first_detection"] is None
     assert 21.0 < case["phases"]["F"]["first_detection"] < 22.5
-    assert case["phases"]["A"]["max_abs_sigma"] == pytest.approx(ideal_run().phases["A"]["max_abs_sigma"], rel=1e-15)
+    assert case["phases"]["A"]["max_abs_sigma"] == pytest.approx(ideal_run().phases["A"].max_abs_sigma, rel=1e-15)
 
 
 def test_unknown_case_returns_2_and_names_it(tmp_path, capsys):

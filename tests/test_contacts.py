@@ -13,7 +13,7 @@ from _runs import ideal_robot, ideal_run
 
 from elasticjoint import ElasticJointError, ScheduleError
 from elasticjoint.contacts import ContactSchedule, PointForce, contact_labels, report_contacts
-from elasticjoint.trajectory import elbow3r_forward_kinematics
+from elasticjoint.trajectories import elbow3r_forward_kinematics
 
 POSES = [np.array([0.4, -0.6, 1.3]), np.array([np.pi / 2, -0.8230, 1.9823]), np.array([-1.0, 0.3, 0.7])]
 #: a time inside each of the report's contacts B, D, F, G

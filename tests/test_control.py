@@ -13,8 +13,8 @@ from _runs import Q_START, ideal_robot, ideal_run
 
 from elasticjoint import Measurement, ParameterError, SemiImplicitEuler, simulate
 from elasticjoint.control import ControlGains, MotorPDController
-from elasticjoint.scenarios import SCENARIOS, run_scenario
-from elasticjoint.trajectory import elbow3r_forward_kinematics, report_joint_trajectory
+from elasticjoint.experiments import SCENARIOS, run_scenario
+from elasticjoint.trajectories import elbow3r_forward_kinematics, report_joint_trajectory
 
 PERIOD = 1e-3
 
@@ -220,7 +220,7 @@ def test_full_feedforward_has_no_spikes_at_the_paths_velocity_jumps():
     """
     import elasticjoint as ej
     from elasticjoint.control import MotorPDController
-    from elasticjoint.trajectory import report_joint_trajectory
+    from elasticjoint.trajectories import report_joint_trajectory
 
     robot = ej.load_robot("elbow3r")
     traj = report_joint_trajectory(np.arange(30001) * 1e-3, order=3)

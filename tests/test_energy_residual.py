@@ -25,8 +25,8 @@ from _runs import (
 )
 
 from elasticjoint import ElasticJointError, MeasurementError, ParameterError
+from elasticjoint.experiments import SCENARIOS, build_monitors, run_scenario
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.scenarios import SCENARIOS, build_monitors, run_scenario
 
 FIELDS = ("q", "dq", "theta", "dtheta", "tau_J")
 

@@ -27,7 +27,7 @@ from elasticjoint.identification import (
 try:
     from _runs import ideal_run
 except ImportError:  # pragma: no cover
-    from elasticjoint.scenarios import run_scenario
+    from elasticjoint.experiments import run_scenario
 
     @lru_cache(maxsize=1)
     def ideal_run():
@@ -77,14 +77,14 @@ def test_force_error_of_contact_b_in_the_ideal_run():
     truth = np.array([-30.0, -20.0, 0.0])
     rel = np.linalg.norm(F_hat - truth, axis=1) / np.linalg.norm(truth)
     assert rel.max() < 0.015 and rel.mean() < 0.01
-    ident = run.momentum["identification"]["B"]
+    ident = run.momentum.identification["B"]
     assert ident["contact_at_frame"] and ident["max_rel_error"] == pytest.approx(rel.max(), rel=1e-6)
     assert ident["settle_time"] < 0.1
     # recomputed from r here: the same force
     k = int(np.searchsorted(t, 5.0))
     np.testing.assert_allclose(contact_force(elbow(), res.q[k], res.signals["r"][k]), F_hat[k - np.flatnonzero(m)[0]])
     # the tool-tip hypothesis is wrong for D (link 3 at 0.2 m): a large error
-    assert run.momentum["identification"]["D"]["mean_rel_error"] > 0.3
+    assert run.momentum.identification["D"]["mean_rel_error"] > 0.3
 
 
 def test_link_length():
@@ -154,7 +154,7 @@ def test_locate_refuses_bad_arguments():
 def test_contact_points_in_the_ideal_run():
     """The summary's location of each contact on its isolated link: D at 0.2 m and the tool-tip
     contacts at 0.4 m within 5 mm (direction known); G not identifiable; none with a 3-D force."""
-    loc = ideal_run().momentum["location"]
+    loc = ideal_run().momentum.location
     assert loc["D"]["link"] == "link3" and loc["G"]["link"] == "link2"
     for label, d in (("B", 0.4), ("D", 0.2), ("F", 0.4)):
         known = loc[label]["direction_known"]

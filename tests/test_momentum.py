@@ -17,14 +17,14 @@ import numpy as np
 import pytest
 
 from elasticjoint import CoulombViscousFriction, MeasurementError, ParameterError, load_robot, simulate
+from elasticjoint.experiments import SCENARIOS, momentum_quiet_mask
 from elasticjoint.monitors import MomentumResidual, isolate, isolate_series
-from elasticjoint.scenarios import SCENARIOS, momentum_quiet_mask
 from elasticjoint.sensors import Measurement
 
 try:  # the session's shared run (tests/_runs.py), so the 30 s case runs once for every test file
     from _runs import ideal_run
 except ImportError:  # pragma: no cover - running this file alone without the helpers
-    from elasticjoint.scenarios import run_scenario
+    from elasticjoint.experiments import run_scenario
 
     @lru_cache(maxsize=1)
     def ideal_run():
@@ -238,7 +238,7 @@ def test_quiet_while_the_robot_moves_without_contact():
     assert moving.sum() > 8000  # most of the arc and the line
     for name in ("r", "r_total"):
         assert np.max(np.abs(res.signals[name][quiet])) < 2e-3
-    assert run.momentum["false_positive_time"] == 0.0
+    assert run.momentum.false_positive_time == 0.0
 
 
 def test_both_variants_agree_in_the_ideal_case():
@@ -273,7 +273,7 @@ def test_isolation_on_the_reports_contacts(label):
     res = run.result
     k = int(np.searchsorted(res.t, 0.5 * (c.start + c.end) + (0.3 if label == "B" else 0.0)))
     assert isolate(res.signals["r"][k], eps) == EXPECTED_LINK[label]
-    row = run.momentum["contacts"][label]
+    row = run.momentum.contacts[label]
     assert row["detected"] and row["isolated_link"] == EXPECTED_LINK[label] == row["expected_link"]
     assert row["isolation_share"] > (0.9 if label == "B" else 0.999)
 
@@ -323,7 +323,7 @@ def test_summary_and_log_columns():
 def test_figure_sigma_beside_r_phase_by_phase():
     import sys
 
-    from elasticjoint.momentum_figure import plot_sigma_and_momentum
+    from elasticjoint.plotting import plot_sigma_and_momentum
 
     had_pyplot = "matplotlib.pyplot" in sys.modules
     fig = plot_sigma_and_momentum(ideal_run())

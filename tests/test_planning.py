@@ -1,5 +1,5 @@
-"""Tests of elasticjoint.planning: waypoint trajectories, inverse kinematics on the
-Panda and the UR5, gains, and the one-call study."""
+"""Tests of elasticjoint.trajectories (joint waypoints, Cartesian paths and inverse kinematics
+on the Panda and the UR5), elasticjoint.experiments.gains, and the one-call study."""
 
 from __future__ import annotations
 
@@ -12,7 +12,9 @@ from elasticjoint import ParameterError, load_robot
 from elasticjoint.contacts import PointForce
 from elasticjoint.control import ControlGains, MotorPDController
 from elasticjoint.errors import ModelError
-from elasticjoint.planning import (
+from elasticjoint.experiments import motor_pd_gains, run_study
+from elasticjoint.plotting import plot_study
+from elasticjoint.trajectories import (
     CartesianWaypointPath,
     PlannedTrajectory,
     WaypointSpline,
@@ -20,9 +22,6 @@ from elasticjoint.planning import (
     inverse_kinematics,
     joint_limit_violations,
     joint_trajectory,
-    motor_pd_gains,
-    plot_study,
-    run_study,
 )
 
 READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
@@ -240,7 +239,7 @@ def test_full_feedforward_tracks_a_septic_trajectory(panda):
     for plant in ("friction", "frictionless"):
         robot = panda if plant == "friction" else panda.with_parameters(motor_friction=None, joint_damping=0.0)
         for ff in ("gravity", "full"):
-            res = run_study(robot, tr, [], gains=gains, feedforward=ff)
+            res = run_study(robot, tr, [], gains=gains, feedforward=ff).result
             errors[plant, ff] = float(np.abs(res.q - tr.q).max())
             assert np.abs(res.signals["sigma"]).max() < 0.01
     assert errors["frictionless", "full"] < 1e-4 and errors["frictionless", "gravity"] > 0.03, errors
@@ -256,7 +255,7 @@ def test_full_feedforward_refuses_a_quintic(panda):
 def test_cartesian_trajectory_with_full_feedforward(panda, panda_cartesian):
     _, tr = panda_cartesian
     robot = panda.with_parameters(motor_friction=None, joint_damping=0.0)
-    res = run_study(robot, tr, [], feedforward="full")
+    res = run_study(robot, tr, [], feedforward="full").result
     assert np.abs(res.q - tr.q).max() < 1e-4  # q, dq, ddq, d3q of the IK are consistent
 
 
@@ -264,16 +263,20 @@ def test_cartesian_trajectory_with_full_feedforward(panda, panda_cartesian):
 def test_run_study_columns_metadata_and_plot(panda):
     tr = joint_trajectory([READY, READY + 0.2], [0.0, 0.6], duration=0.8, robot=panda)
     hit = PointForce("panda_hand", (0.0, 0.0, -20.0), 0.2, 0.4, label="H")
-    res = run_study(panda, tr, [hit], threshold=2.0, name="unit")
+    run = run_study(panda, tr, [hit], threshold=2.0, name="unit", metadata={"note": "n"})
+    res = run.result
     N = res.t.size
     for col in ("tip_x", "tip_d_z", "tip_v_y", "tip_vd_x", "contact_H_px", "contact_H_fz", "collision"):
         assert res.columns[col].shape == (N,), col
     assert res.columns["contact_H_fz"][(res.t > 0.2) & (res.t < 0.4)].min() == -20.0
-    meta = res.metadata
-    assert meta["study"] == "unit" and meta["threshold"] == 2.0 and meta["robot"] == "panda"
-    assert len(meta["gains"]["kp"]) == 7 and meta["contacts"][0]["link"] == "panda_hand"
-    assert [d["label"] for d in meta["detections"]] == ["H"]
-    fig = plot_study(res)
+    assert res.metadata == {"scenario": "unit", "title": "panda: unit", "note": "n"}
+    assert run.name == "unit" and run.scenario.monitor.threshold == 2.0 and res.robot_name == "panda"
+    params = run.summary()["parameters"]
+    assert params["robot"] == "panda" and params["trajectory"]["kind"] == "joint waypoints"
+    assert len(params["gains"]["kp"]) == 7 and params["contacts"][0]["link"] == "panda_hand"
+    assert [c.label for c in run.contacts] == ["H"]
+    assert run.phases == {} and run.summary()["contacts_detected_count"] == f"{int(run.contact('H').detected)}/1"
+    fig = plot_study(run)
     assert isinstance(fig, Figure) and len(fig.axes) == 3
 
 
@@ -281,8 +284,8 @@ def test_run_study_works_on_the_3r_elbow():
     elbow = load_robot("elbow3r")
     q0 = np.array([np.pi / 2, -0.8230, 1.9823])
     tr = joint_trajectory([q0, q0 + [0.3, 0.2, -0.2]], [0.0, 1.0], duration=1.2)
-    res = run_study(elbow, tr, [PointForce("link3", (0.0, 0.0, -15.0), 0.4, 0.7, offset=(0.2, 0, 0))])
-    assert res.n == 3 and res.metadata["detections"][0]["external_power_peak"] > 0.0
+    run = run_study(elbow, tr, [PointForce("link3", (0.0, 0.0, -15.0), 0.4, 0.7, offset=(0.2, 0, 0))])
+    assert run.result.n == 3 and run.contacts[0].max_abs_external_power > 0.0
 
 
 def test_run_study_refuses_a_grid_not_starting_at_zero(panda):

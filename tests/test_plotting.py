@@ -14,6 +14,7 @@ pytest.importorskip("matplotlib")
 from matplotlib.figure import Figure  # noqa: E402
 
 from elasticjoint.errors import ParameterError  # noqa: E402
+from elasticjoint.experiments import SCENARIOS, ScenarioRun, run_scenario  # noqa: E402
 from elasticjoint.plotting import (  # noqa: E402
     FIGURES,
     ZOOM_WINDOWS,
@@ -25,7 +26,6 @@ from elasticjoint.plotting import (  # noqa: E402
     plot_tool_tip,
     write_figures,
 )
-from elasticjoint.scenarios import SCENARIOS, ScenarioRun, run_scenario  # noqa: E402
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 
@@ -198,7 +198,7 @@ def test_import_is_lazy():
     code = (
         "import sys, elasticjoint.plotting\n"
         "assert 'matplotlib' not in sys.modules, 'matplotlib imported at import time'\n"
-        "from elasticjoint.scenarios import SCENARIOS, run_scenario\n"
+        "from elasticjoint.experiments import SCENARIOS, run_scenario\n"
         "fig = elasticjoint.plotting.plot_overview(run_scenario(SCENARIOS['ideal'].with_(duration=0.2)))\n"
         "assert 'matplotlib' in sys.modules\n"
         "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'\n"

@@ -29,8 +29,8 @@ def test_readme_examples_run(tmp_path, monkeypatch):
     assert np.abs(sigma[run.t > 1.0]).max() > 2.0
     exec(compile(blocks[1], "README.md[robot]", "exec"), namespace)
     study = namespace["run"]
-    (detection,) = study.metadata["detections"]
-    assert detection["detected"] and detection["delay"] <= 0.005
+    (detection,) = study.contacts
+    assert detection.detected and detection.detection_delay <= 0.005
 
 
 def test_readme_commands():

@@ -30,7 +30,7 @@ from elasticjoint.monitors import (
 try:
     from _runs import ideal_run
 except ImportError:  # pragma: no cover
-    from elasticjoint.scenarios import run_scenario
+    from elasticjoint.experiments import run_scenario
 
     @lru_cache(maxsize=1)
     def ideal_run():

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.scenarios: the report's experiments (section 5) and their summaries.
+"""Tests of elasticjoint.experiments: the report's experiments (section 5) and their summaries.
 
 The ideal case (5.1, plant 10 kHz, monitor 1 kHz) is run once per session
 (tests/_runs.py); the noisy cases (5.2.1, 5.2.2) over their first 7 s.
@@ -16,13 +16,17 @@ import pytest
 from _runs import EPS, K_SIGMA, SHORT, encoder_noise_run, ideal_run, torque_noise_run
 
 from elasticjoint import ParameterError
-from elasticjoint.scenarios import (
+from elasticjoint.experiments import (
     CASE_GROUPS,
     PHASES,
     SCENARIOS,
+    ContactSummary,
+    MomentumSummary,
+    PhaseSummary,
     expand_cases,
     quiet_mask,
     run_scenario,
+    run_scenarios,
     summarize_phases,
 )
 
@@ -93,7 +97,7 @@ def test_ideal_sigma_is_small_in_every_phase_without_contact(phase):
     assert mask.sum() >= (ph.end - ph.start) * 1000 - 6
     worst = np.max(np.abs(sigma[mask]))
     assert worst < 0.05
-    assert run.phases[phase]["max_abs_sigma_quiet"] == pytest.approx(worst, rel=1e-12)
+    assert run.phases[phase].max_abs_sigma_quiet == pytest.approx(worst, rel=1e-12)
 
 
 def test_ideal_sigma_is_small_outside_contacts_over_the_whole_run():
@@ -109,7 +113,7 @@ def test_tool_tip_contact_B_is_detected_within_5_ms():
     assert not np.any(np.abs(sigma[t <= 3.0]) > EPS)
     first = t[np.flatnonzero((np.abs(sigma) > EPS) & (t > 3.0))[0]]
     assert 3.0 < first <= 3.005
-    assert run.phases["B"]["first_detection"] == pytest.approx(first)
+    assert run.phases["B"].first_detection == pytest.approx(first)
     assert np.max(np.abs(sigma[acting_or_settling(t, "B")])) > 7.0  # ~ 8.0 W peak
 
 
@@ -137,8 +141,8 @@ def test_contacts_at_rest_and_orthogonal_to_the_motion_are_not_detected(label):
     power = np.sum(res.dq * res.tau_ext, axis=1)
     later = (t > c.start + 1.0) & (t < c.end)
     assert np.max(np.abs(power[later])) < 0.2
-    assert run.phases[label]["detected"] is False
-    assert run.phases[label]["first_detection"] is None
+    assert run.phases[label].detected is False
+    assert run.phases[label].first_detection is None
 
 
 def test_ramp_contact_F_is_detected_after_the_line_motion_starts():
@@ -152,8 +156,8 @@ def test_ramp_contact_F_is_detected_after_the_line_motion_starts():
     assert first > 20.0
     assert 21.0 < first < 22.5
     assert np.max(np.abs(sigma[(t > 18.0) & (t < 20.0)])) < 0.5
-    assert run.phases["F"]["first_detection"] == pytest.approx(first)
-    assert run.phases["F"]["detection_delay"] == pytest.approx(first - 18.0)
+    assert run.phases["F"].first_detection == pytest.approx(first)
+    assert run.phases["F"].detection_delay == pytest.approx(first - 18.0)
 
 
 def test_ideal_summary():
@@ -187,12 +191,12 @@ def test_summarize_phases_counts_false_positives_outside_settling():
     sigma[6003] = -5.0  # 6.003 s, settling after B
     sigma[4000] = 2.5  # 4.0 s, during B
     phases = summarize_phases(t, sigma, s)
-    assert phases["A"]["false_positive_time"] == pytest.approx(0.1)
-    assert phases["A"]["detected"] is True and phases["A"]["first_detection"] == pytest.approx(1.0)
-    assert phases["C"]["false_positive_time"] == 0.0 and phases["C"]["max_abs_sigma"] == 5.0
-    assert phases["B"]["detected"] is True and phases["B"]["first_detection"] == pytest.approx(4.0)
-    assert phases["B"]["detection_delay"] == pytest.approx(1.0)
-    assert phases["D"]["detected"] is False and phases["D"]["detection_delay"] is None
+    assert phases["A"].false_positive_time == pytest.approx(0.1)
+    assert phases["A"].detected is True and phases["A"].first_detection == pytest.approx(1.0)
+    assert phases["C"].false_positive_time == 0.0 and phases["C"].max_abs_sigma == 5.0
+    assert phases["B"].detected is True and phases["B"].first_detection == pytest.approx(4.0)
+    assert phases["B"].detection_delay == pytest.approx(1.0)
+    assert phases["D"].detected is False and phases["D"].detection_delay is None
 
 
 # ------------------------------------------------------------------ noise
@@ -231,3 +235,123 @@ def test_same_seed_same_numbers_other_seed_differs(name):
     np.testing.assert_array_equal(a.signals["sigma"], longer.signals["sigma"][: a.t.size])
     other = run_scenario(s.with_(sensors=dataclasses.replace(s.sensors, seed=s.sensors.seed + 100))).result
     assert np.max(np.abs(other.signals["sigma"] - a.signals["sigma"])) > 0.1
+
+
+# ------------------------------------------------------------------ the one runner
+def assert_same_run(a, b):
+    """Two runs of the same scenario agree: arrays to round-off (the engine may batch), summaries alike."""
+    assert b.name == a.name and b.scenario == a.scenario
+    for name in ("q", "dq", "theta", "dtheta", "tau_m", "tau_J", "tau_ext", "energy"):
+        np.testing.assert_allclose(getattr(b.result, name), getattr(a.result, name), rtol=0, atol=1e-9, err_msg=name)
+    assert set(b.result.signals) == set(a.result.signals)
+    for k, v in a.result.signals.items():
+        np.testing.assert_allclose(b.result.signals[k], v, rtol=0, atol=1e-8, err_msg=k)
+    assert set(b.result.columns) == set(a.result.columns)
+    for k, v in a.result.columns.items():
+        np.testing.assert_allclose(np.asarray(b.result.columns[k], float), np.asarray(v, float),
+                                   rtol=1e-9, atol=1e-9, err_msg=k)
+    assert b.result.metadata == a.result.metadata
+    sa, sb = a.summary(), b.summary()
+    for key in ("wall_time", "real_time_factor"):
+        sa.pop(key), sb.pop(key)
+    assert_alike(sb, sa)
+
+
+def assert_alike(x, y, where="summary"):
+    if isinstance(y, dict):
+        assert isinstance(x, dict) and x.keys() == y.keys(), where
+        for k in y:
+            assert_alike(x[k], y[k], f"{where}/{k}")
+    elif isinstance(y, list):
+        assert isinstance(x, list) and len(x) == len(y), where
+        for i, (u, v) in enumerate(zip(x, y, strict=True)):
+            assert_alike(u, v, f"{where}[{i}]")
+    elif isinstance(y, float) and not isinstance(x, bool):
+        assert x == pytest.approx(y, rel=1e-9, abs=1e-9), where
+    else:
+        assert x == y, where
+
+
+@pytest.fixture()
+def spec_calls(monkeypatch):
+    """The spec lists passed to simulate_runs by the runner (which still runs them)."""
+    import elasticjoint.experiments.run as run_module
+
+    calls = []
+    real = run_module.simulate_runs
+
+    def recording(specs, *, progress=False):
+        calls.append(list(specs))
+        return real(specs, progress=progress)
+
+    monkeypatch.setattr(run_module, "simulate_runs", recording)
+    return calls
+
+
+def test_run_scenarios_equals_run_scenario_one_by_one(spec_calls):
+    """Three 2 s variants (noise seeds, frictions) in one simulate_runs call, on one shared
+    Pinocchio model (so the engine may batch them), equal the same scenarios run alone."""
+    torque = SCENARIOS["torque-noise"].with_(duration=2.0)
+    variants = [
+        SCENARIOS["ideal"].with_(duration=2.0),
+        torque,
+        torque.with_(sensors=dataclasses.replace(torque.sensors, seed=7), plant_friction=2.0),
+    ]
+    together = run_scenarios(variants)
+    assert len(spec_calls) == 1 and len(spec_calls[0]) == 3
+    assert len({id(spec.robot.model) for spec in spec_calls[0]}) == 1
+    alone = [run_scenario(s) for s in variants]
+    assert len(spec_calls) == 4
+    for a, b in zip(alone, together, strict=True):
+        assert_same_run(a, b)
+    # the variants differ from each other: the seeds and frictions reached the plant and sensors
+    assert np.max(np.abs(together[1].result.signals["sigma"] - together[2].result.signals["sigma"])) > 0.1
+    assert together[2].scenario.plant_friction == 2.0
+
+
+def test_run_scenarios_on_the_report_cases_shortened(spec_calls):
+    """Every preset over 3.5 s (phase A and the start of contact B), names or objects, in order."""
+    cases = [SCENARIOS[n].with_(duration=3.5) for n in SCENARIOS]
+    together = run_scenarios(cases)
+    assert len(spec_calls) == 1 and [s.metadata["scenario"] for s in spec_calls[0]] == list(SCENARIOS)
+    assert [r.name for r in together] == list(SCENARIOS)
+    for case, b in zip(cases, together, strict=True):
+        assert_same_run(run_scenario(case), b)
+        assert b.phases["B"].detected  # contact B starts at 3 s and is seen in every case
+
+
+def test_summaries_are_typed_records_of_summary_json():
+    run = ideal_run()
+    b = run.phases["B"]
+    assert isinstance(b, PhaseSummary) and b.letter == "B" and b.detected is True
+    assert b.to_dict() == run.summary()["phases"]["B"] and b["detection_delay"] == b.detection_delay
+    assert "time_detected" not in run.phases["A"].to_dict() and "time_detected" in b.to_dict()
+    contacts = {c.label: c for c in run.contacts}
+    assert list(contacts) == ["B", "D", "F", "G"] and all(isinstance(c, ContactSummary) for c in contacts.values())
+    # the per-contact and the per-phase energy detections agree (the same window)
+    for label, c in contacts.items():
+        assert c.detected == run.phases[label].detected
+        assert c.first_detection == run.phases[label].first_detection
+    assert run.contact("B") is contacts["B"]
+    with pytest.raises(ParameterError, match="Z"):
+        run.contact("Z")
+    assert isinstance(run.momentum, MomentumSummary)
+    assert run.summary()["momentum"] == run.momentum.to_dict()
+    assert run.summary()["contacts"] == [c.to_dict() for c in run.contacts]
+
+
+def test_the_report_path_needs_the_3r_elbow():
+    with pytest.raises(ParameterError, match="give a trajectory"):
+        run_scenario(SCENARIOS["ideal"].with_(robot="panda", duration=0.1))
+
+
+def test_a_trajectory_must_cover_the_duration():
+    from elasticjoint.trajectories import joint_trajectory
+
+    q0 = np.array([np.pi / 2, -0.8230, 1.9823])
+    traj = joint_trajectory([q0, q0 + 0.1], [0.0, 0.5])
+    with pytest.raises(ParameterError, match="duration"):
+        run_scenario(SCENARIOS["ideal"].with_(trajectory=traj, duration=1.0))
+    run = run_scenario(SCENARIOS["ideal"].with_(trajectory=traj, duration=0.5, phases=()))
+    np.testing.assert_allclose(run.result.columns["tip_d_x"][0], run.result.columns["tip_x"][0], atol=1e-3)
+    assert run.phases == {} and len(run.contacts) == 4

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.trajectory: the path of eqs. 15-17 and its joint-space image."""
+"""Tests of elasticjoint.trajectories.report: the path of eqs. 15-17 and its joint-space image."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from elasticjoint.errors import ParameterError
-from elasticjoint.trajectory import (
+from elasticjoint.trajectories import (
     JointTrajectory,
     ReportPath,
     elbow3r_forward_kinematics,

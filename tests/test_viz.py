@@ -21,8 +21,8 @@ import umsgpack
 
 from elasticjoint import LogFormatError, load_robot, simulate, viz
 from elasticjoint.cli import main as cli_main
+from elasticjoint.experiments import SCENARIOS, run_scenario
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.scenarios import SCENARIOS, run_scenario
 
 ORANGE = int(0.95 * 255) * 65536 + int(0.45 * 255) * 256 + int(0.10 * 255)  # the URDF's rgba
 ROBOT_VISUALS = "/meshcat/elasticjoint/robot/visuals/"

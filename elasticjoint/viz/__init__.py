@@ -1,6 +1,6 @@
 """3-D views of a run on Meshcat: a live viewer and a self-contained HTML replay.
 
-Two ways to look at a run (a :class:`~elasticjoint.scenarios.ScenarioRun`, a
+Two ways to look at a run (a :class:`~elasticjoint.experiments.ScenarioRun`, a
 :class:`~elasticjoint.simulation.SimulationResult`, or a CSV/NPZ log written by
 ``elasticjoint reproduce``):
 

@@ -199,7 +199,7 @@ def _replay_data(
     else:
         known_threshold = None if threshold is None else float(threshold)
         if known_threshold is None and scenario_name:
-            from ..scenarios import SCENARIOS
+            from ..experiments import SCENARIOS
 
             if scenario_name in SCENARIOS:
                 known_threshold = float(SCENARIOS[scenario_name].monitor.threshold)

@@ -241,7 +241,7 @@ def write_replay(
     """Write a self-contained HTML replay of a run; return its path.
 
     Args:
-        run_or_result_or_path: a :class:`~elasticjoint.scenarios.ScenarioRun`,
+        run_or_result_or_path: a :class:`~elasticjoint.experiments.ScenarioRun`,
             a :class:`~elasticjoint.simulation.SimulationResult`, or the path
             of a CSV or NPZ log written by ``elasticjoint reproduce``.
         html_path: the file to write (its directory is created).

@@ -1,4 +1,4 @@
-"""Figures of the report's section 5 (Figs. 5-18) from :class:`~elasticjoint.scenarios.ScenarioRun` objects.
+"""Figures of the report's section 5 (Figs. 5-18) from :class:`~elasticjoint.experiments.ScenarioRun` objects.
 
 Every function returns a :class:`matplotlib.figure.Figure` built without
 pyplot (no display or backend needed; ``fig.savefig`` renders with Agg).
@@ -15,13 +15,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from .scenarios import ScenarioRun
+    from ..experiments import ScenarioRun
 
 __all__ = [
     "plot_overview",
@@ -172,7 +172,7 @@ def measurements(run: ScenarioRun) -> dict[str, np.ndarray]:
 
 
 def _measured_tip(run: ScenarioRun) -> tuple[np.ndarray, np.ndarray]:
-    from .robot import load_robot
+    from ..robot import load_robot
 
     robot = load_robot(run.result.robot_name)
     meas = measurements(run)

@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import ParameterError
-from .monitors.detector import mask_runs
+from ..errors import ParameterError
+from ..monitors.detector import mask_runs
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from .scenarios import ScenarioRun
+    from ..experiments import ScenarioRun
 
 __all__ = ["plot_sigma_and_momentum", "write_momentum_figure", "MARGIN"]
 
@@ -40,7 +40,7 @@ def plot_sigma_and_momentum(run: ScenarioRun, margin: float = MARGIN) -> Figure:
     """sigma and the components of r side by side for each contact phase of a run.
 
     Args:
-        run: a :class:`~elasticjoint.scenarios.ScenarioRun` that logged ``sigma`` and ``r``.
+        run: a :class:`~elasticjoint.experiments.ScenarioRun` that logged ``sigma`` and ``r``.
         margin: time shown before and after each phase [s].
 
     Raises:
@@ -49,9 +49,8 @@ def plot_sigma_and_momentum(run: ScenarioRun, margin: float = MARGIN) -> Figure:
     try:
         from matplotlib.figure import Figure
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("elasticjoint.momentum_figure needs matplotlib: pip install matplotlib") from exc
-    from .monitors.momentum import isolate_series
-    from .scenarios import _momentum_thresholds
+        raise ImportError("elasticjoint.plotting needs matplotlib: pip install matplotlib") from exc
+    from ..monitors.momentum import isolate_series
 
     res = run.result
     if "r" not in res.signals:
@@ -62,7 +61,7 @@ def plot_sigma_and_momentum(run: ScenarioRun, margin: float = MARGIN) -> Figure:
     r = np.asarray(res.signals["r"])
     n = r.shape[1]
     eps_sigma = s.monitor.threshold
-    eps = _momentum_thresholds(s.monitor.momentum, n)
+    eps = s.monitor.momentum.threshold_array(n)
     iso = isolate_series(r, eps)
     above_r = (np.abs(r) > eps).any(axis=1)
     above_s = np.abs(sigma) > eps_sigma
@@ -71,7 +70,7 @@ def plot_sigma_and_momentum(run: ScenarioRun, margin: float = MARGIN) -> Figure:
         phases = list(s.phases)[:1]
     fig = Figure(figsize=(max(6.0, 3.2 * len(phases)), 7.5), layout="constrained")
     axes = fig.subplots(3, len(phases), squeeze=False, sharex="col", gridspec_kw={"height_ratios": [3, 3, 1.2]})
-    summary = run.momentum or {}
+    contacts = run.momentum.contacts if run.momentum is not None else {}
     for col, ph in enumerate(phases):
         lo, hi = max(float(t[0]), ph.start - margin), min(float(t[-1]), ph.end + margin)
         m = (t >= lo) & (t <= hi)
@@ -94,8 +93,8 @@ def plot_sigma_and_momentum(run: ScenarioRun, margin: float = MARGIN) -> Figure:
         ax_i.step(tt, iso[m], where="post", color="k", lw=1.0)
         ax_i.set_ylim(-0.3, n + 0.3)
         ax_i.set_yticks(range(n + 1))
-        info = summary.get("contacts", {}).get(ph.contact, {})
-        energy_hit = run.phases.get(ph.letter, {}).get("detected")
+        info = contacts.get(ph.contact, {})
+        energy_hit = ph.letter in run.phases and run.phases[ph.letter].detected
         head = f"{ph.letter}: sigma {'detects' if energy_hit else 'misses'}, r {'detects' if info.get('detected') else 'misses'}"
         if info.get("isolated_link"):
             head += f"\nisolated link {info['isolated_link']} (struck: {info.get('expected_link')})"

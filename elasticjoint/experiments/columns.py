@@ -1,0 +1,100 @@
+"""Log enrichment: what a run's log gains besides the simulated state and the monitors' signals.
+
+* :func:`add_log_columns`: the tool tip (actual and desired), each contact's
+  point and force, and the energy detector's state, as the replay reads them.
+* :func:`add_momentum_columns`: the momentum detector's state, the isolated
+  link and the force identified at the tool tip.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..contacts import BoundSchedule, contact_labels
+from ..monitors.momentum import isolate_series
+from ..result import SimulationResult
+from ..robot import ElasticRobot
+from .scenario import MomentumSettings
+
+__all__ = ["add_log_columns", "add_momentum_columns"]
+
+
+def add_log_columns(
+    result: SimulationResult, robot: ElasticRobot, traj: Any, bound: BoundSchedule, threshold: float
+) -> None:
+    """Add to a run's log the tool tip (desired and actual), each contact's point and force,
+    and the detector's state.
+
+    Columns ``tip_x..``, ``tip_d_x..`` (desired), ``tip_v_x..``, ``tip_vd_x..`` [m, m/s],
+    ``contact_<label>_px..`` [m] and ``contact_<label>_fx..`` [N] (zero while the
+    force does not act), and ``collision`` (``|sigma| > threshold``), as the replay reads them.
+
+    Args:
+        result: the run (its ``columns`` are extended).
+        robot: the robot (the tip frame is ``robot.tip_frame``).
+        traj: the desired joint trajectory (``q``, ``dq`` on the log's grid).
+        bound: the contact schedule bound to ``robot``.
+        threshold: the energy residual's threshold [W].
+    """
+    model, data = robot.model, robot.model.createData()
+    fid = robot.frame_id(robot.tip_frame)
+    N = result.t.size
+    qd, dqd = np.asarray(traj.q), np.asarray(traj.dq)
+    arrays = {name: np.empty((N, 3)) for name in ("tip", "tip_d", "tip_v", "tip_vd")}
+    for k in range(N):
+        J = pin.computeFrameJacobian(model, data, result.q[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        arrays["tip"][k] = data.oMf[fid].translation
+        arrays["tip_v"][k] = J @ result.dq[k]
+        J = pin.computeFrameJacobian(model, data, qd[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+        arrays["tip_d"][k] = data.oMf[fid].translation
+        arrays["tip_vd"][k] = J @ dqd[k]
+    cols = result.columns
+    for name, arr in arrays.items():
+        for i, ax in enumerate("xyz"):
+            cols[f"{name}_{ax}"] = arr[:, i]
+    labels = contact_labels(bound.schedule)
+    if labels:
+        points = np.empty((N, len(labels), 3))
+        forces = np.empty((N, len(labels), 3))
+        for k in range(N):
+            points[k], forces[k] = bound.points_and_forces(result.t[k], result.q[k])
+        for j, lab in enumerate(labels):
+            for i, ax in enumerate("xyz"):
+                cols[f"contact_{lab}_p{ax}"] = points[:, j, i]
+            for i, ax in enumerate("xyz"):
+                cols[f"contact_{lab}_f{ax}"] = forces[:, j, i]
+    cols["collision"] = (np.abs(result.signals["sigma"]) > threshold).astype(np.int8)
+
+
+def add_momentum_columns(result: SimulationResult, robot: ElasticRobot, settings: MomentumSettings) -> np.ndarray:
+    """Add the momentum detector's columns to a log that has the momentum residual ``r``.
+
+    Columns ``collision_momentum`` (some ``|r_j| > eps_j``), ``isolated_link``
+    (:func:`~elasticjoint.monitors.momentum.isolate`, 0 where none) and
+    ``F_hat_x, F_hat_y, F_hat_z``, the force identified at the tool tip,
+    ``(J_tip^T)^+ r`` [N], wherever a collision is detected (the tool-tip
+    hypothesis, wrong for a contact elsewhere), NaN elsewhere (an empty field in the CSV).
+
+    Args:
+        result: the run (its ``columns`` are extended).
+        robot: the plant.
+        settings: the momentum residual's settings (thresholds, tip frame).
+
+    Returns:
+        ``F_hat`` (N, 3) [N].
+    """
+    from ..identification import contact_forces
+
+    r = result.signals["r"]
+    eps = settings.threshold_array(robot.n)
+    detected = (np.abs(r) > eps).any(axis=1)
+    f_hat = contact_forces(robot, result.q, r, detected, settings.tip_frame or robot.tip_frame)
+    cols = result.columns
+    cols["collision_momentum"] = detected.astype(np.int8)
+    cols["isolated_link"] = isolate_series(r, eps)
+    for i, ax in enumerate("xyz"):
+        cols[f"F_hat_{ax}"] = f_hat[:, i]
+    return f_hat

@@ -1,0 +1,42 @@
+"""Figures from runs, built without pyplot; matplotlib is imported only when a figure is drawn.
+
+* :mod:`~elasticjoint.plotting.report`: the report's Figs. 5-18 (:func:`write_figures`).
+* :mod:`~elasticjoint.plotting.momentum`: the energy residual beside the momentum residual.
+* :mod:`~elasticjoint.plotting.study`: the figure of an any-robot study.
+"""
+
+from __future__ import annotations
+
+from .momentum import MARGIN, plot_sigma_and_momentum, write_momentum_figure
+from .report import (
+    DPI,
+    FIGSIZE,
+    FIGURES,
+    ZOOM_WINDOWS,
+    measurements,
+    plot_elastic_torque,
+    plot_friction_compare,
+    plot_friction_zoom,
+    plot_overview,
+    plot_tool_tip,
+    write_figures,
+)
+from .study import plot_study
+
+__all__ = [
+    "plot_overview",
+    "plot_tool_tip",
+    "plot_elastic_torque",
+    "plot_friction_compare",
+    "plot_friction_zoom",
+    "measurements",
+    "FIGURES",
+    "write_figures",
+    "ZOOM_WINDOWS",
+    "FIGSIZE",
+    "DPI",
+    "plot_sigma_and_momentum",
+    "write_momentum_figure",
+    "MARGIN",
+    "plot_study",
+]

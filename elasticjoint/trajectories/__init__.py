@@ -1,0 +1,48 @@
+"""Desired motion: the report's tool-tip path (eqs. 15-17), joint waypoints, Cartesian paths and IK.
+
+* :mod:`~elasticjoint.trajectories.report`: the path of eqs. 15-17 and the 3R
+  elbow's closed-form inverse kinematics (:func:`report_joint_trajectory`).
+* :mod:`~elasticjoint.trajectories.joint`: rest-to-rest waypoint splines for any
+  arm (:func:`joint_trajectory`) and URDF limit checks.
+* :mod:`~elasticjoint.trajectories.cartesian`: tool-tip waypoint paths and
+  Pinocchio-based inverse kinematics (:func:`cartesian_trajectory`).
+
+Every joint trajectory has arrays ``t, q, dq, ddq`` (and ``d3q``, ``d4q``) on a
+uniform grid and ``sample(times)``, which is what
+:class:`~elasticjoint.control.MotorPDController` and a
+:class:`~elasticjoint.experiments.Scenario` take.
+"""
+
+from __future__ import annotations
+
+from .cartesian import CartesianWaypointPath, cartesian_trajectory, inverse_kinematics
+from .joint import TIMING_LAWS, PlannedTrajectory, WaypointSpline, joint_limit_violations, joint_trajectory
+from .report import (
+    REPORT_LENGTHS,
+    CartesianPath,
+    JointTrajectory,
+    ReportPath,
+    elbow3r_forward_kinematics,
+    elbow3r_inverse_kinematics,
+    elbow3r_joint_trajectory,
+    report_joint_trajectory,
+)
+
+__all__ = [
+    "CartesianPath",
+    "ReportPath",
+    "JointTrajectory",
+    "REPORT_LENGTHS",
+    "elbow3r_forward_kinematics",
+    "elbow3r_inverse_kinematics",
+    "elbow3r_joint_trajectory",
+    "report_joint_trajectory",
+    "TIMING_LAWS",
+    "PlannedTrajectory",
+    "WaypointSpline",
+    "joint_trajectory",
+    "joint_limit_violations",
+    "CartesianWaypointPath",
+    "inverse_kinematics",
+    "cartesian_trajectory",
+]
