@@ -472,17 +472,17 @@ class ElasticRobot:
     def power_terms(
         self,
         dq: ArrayLike,
-        theta_dot: ArrayLike,
+        dtheta: ArrayLike,
         tau_m: ArrayLike,
         tau_ext: ArrayLike | None = None,
     ) -> PowerTerms:
         """The two power terms of eq. 9 and the internal dissipation [W].
 
-        ``dE_J/dt = dq^T tau_ext + theta_dot^T (tau_m - tau_F) - P_internal`` where
-        ``P_internal = (theta_dot - dq)^T D_J (theta_dot - dq) + dq^T tau_Fq(dq)``.
+        ``dE_J/dt = dq^T tau_ext + dtheta^T (tau_m - tau_F) - P_internal`` where
+        ``P_internal = (dtheta - dq)^T D_J (dtheta - dq) + dq^T tau_Fq(dq)``.
         """
         dq = self._vector("dq", dq)
-        dth = self._vector("theta_dot", theta_dot)
+        dth = self._vector("dtheta", dtheta)
         tau_m = self._vector("tau_m", tau_m)
         ext = 0.0 if tau_ext is None else float(np.dot(dq, self._vector("tau_ext", tau_ext)))
         motor = float(np.dot(dth, tau_m - self.motor_friction.torque(dth)))

@@ -19,6 +19,41 @@ def test_every_public_name_exists():
         assert name in elasticjoint.__all__
 
 
+def test_the_experiment_names_are_public_and_are_the_modules_own():
+    from elasticjoint import contacts, control, experiments, monitors, simulation
+
+    owners = {
+        "EnergyResidual": monitors, "MomentumResidual": monitors, "PointForce": contacts,
+        "MotorPDController": control, "Scenario": experiments, "ScenarioRun": experiments,
+        "SCENARIOS": experiments, "run_scenario": experiments, "run_scenarios": experiments,
+        "run_study": experiments, "RunSpec": simulation, "simulate_runs": simulation,
+    }
+    for name, module in owners.items():
+        assert name in elasticjoint.__all__, name
+        assert getattr(elasticjoint, name) is getattr(module, name), name
+
+
+def test_public_signatures_spell_velocities_and_thresholds_one_way():
+    """Parameters say dq / dtheta (not q_dot / theta_dot) and threshold (not eps)."""
+    import inspect
+
+    def parameters(obj):
+        if inspect.isclass(obj):
+            return [*inspect.signature(obj.__init__).parameters] + [
+                p for _, m in inspect.getmembers(obj, inspect.isfunction) if not m.__name__.startswith("_")
+                for p in inspect.signature(m).parameters
+            ]
+        return list(inspect.signature(obj).parameters) if callable(obj) else []
+
+    bad = {}
+    for name in elasticjoint.__all__:
+        obj = getattr(elasticjoint, name)
+        names = [p for p in parameters(obj) if p.endswith("_dot") or p == "eps" or p.startswith("eps_")]
+        if names:
+            bad[name] = names
+    assert bad == {}
+
+
 def test_import_does_not_load_meshcat_or_matplotlib():
     out = subprocess.run(
         [
