@@ -20,11 +20,11 @@ import pytest
 from elasticjoint import ParameterError, SensorModel, SimulationError, simulate
 from elasticjoint.contacts import ContactSchedule, PointForce
 from elasticjoint.control import MotorPDController
+from elasticjoint.experiments import SCENARIOS, run_scenario, run_scenarios
 from elasticjoint.friction import CoulombViscousFriction
 from elasticjoint.monitors import EnergyResidual, MomentumResidual
-from elasticjoint.scenarios import SCENARIOS, run_scenario, run_scenarios
 from elasticjoint.simulation import simulate_batch
-from elasticjoint.trajectory import report_joint_trajectory
+from elasticjoint.trajectories import report_joint_trajectory
 
 T = 0.3
 ATOL = {
