@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -17,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .errors import ElasticJointError
+from .errors import ElasticJointError, ParameterError
 
 __all__ = ["main", "build_parser", "reproduce"]
 
@@ -45,6 +46,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--view", action="store_true", help="animate each run in a live Meshcat viewer")
     rep.add_argument("--speed", type=float, default=1.0, help="live view playback speed (default 1.0)")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
+    rep.add_argument(
+        "--jobs", type=int, default=None, metavar="N",
+        help="processes to run the cases in (default: one per core, at most 2; 1: this process only)",
+    )
 
     doc = sub.add_parser("document", help="write docs/REPRODUCTION.md from a summary.json")
     doc.add_argument("summary", type=Path, help="summary.json written by 'elasticjoint reproduce'")
@@ -71,16 +76,96 @@ def reproduce(
     progress: bool = True,
     view: bool = False,
     speed: float = 1.0,
+    jobs: int | None = None,
 ) -> dict[str, Any]:
-    """Run cases, write logs, figures and summary.json into ``out``; return the summary."""
-    from . import experiments
+    """Run cases, write logs, figures and summary.json into ``out``; return the summary.
+
+    The cases are split into ``jobs`` groups (default: one per core, at most
+    two here), each run in a process of its own: a group's cases are
+    simulated together as one batch (:func:`~elasticjoint.experiments.run_scenarios`),
+    then its logs and the figures whose cases it holds are written. Cases a
+    figure needs together (the friction sweep) stay in one group. ``jobs=1``
+    (and ``view``) runs everything in this process.
+    """
     from .experiments import PHASES, expand_cases
 
     names = expand_cases(cases or ["all"])
+    if jobs is not None and (not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1):
+        raise ParameterError("jobs", jobs, "must be a whole number of processes >= 1")
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
+    groups = _case_groups(names, jobs or (1 if view else min(2, os.cpu_count() or 1)))
+    if len(groups) == 1:
+        summaries, written = _reproduce_group(names, out, figures, npz, progress, view, speed)
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        summaries, written = {}, []
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=len(names), desc="cases", unit="case")
+        with ProcessPoolExecutor(len(groups), mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [pool.submit(_reproduce_group, g, out, figures, npz, False, False, 1.0) for g in groups]
+            for f in as_completed(futures):
+                done, paths = f.result()
+                summaries.update(done)
+                written.extend(paths)
+                if bar is not None:
+                    bar.update(len(done))
+        if bar is not None:
+            bar.close()
+    from .plotting import FIGURE_FILES
+
+    order = {stem: i for i, stem in enumerate(FIGURE_FILES)}
+    written.sort(key=lambda name: order.get(Path(name).stem, len(order)))
+    summary = {
+        "generated_by": f"elasticjoint {__version__}: elasticjoint reproduce",
+        "cases_run": names,
+        "wall_time_total": time.perf_counter() - started,
+        "phases": [
+            {"letter": p.letter, "start": p.start, "end": p.end, "contact": p.contact, "named_by": p.named_by}
+            for p in PHASES
+        ],
+        "phase_labels_note": "A-G are the report's phase letters (section 5.1); the report leaves 23-26 s and "
+        "29-30 s unnamed: this project calls them FG and H.",
+        "figures": written,
+        "cases": {name: summaries[name] for name in names},
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    if doc is not None:
+        from .reproduction import write_reproduction
+
+        write_reproduction(summary, doc)
+    return summary
+
+
+def _case_groups(names: list[str], jobs: int) -> list[list[str]]:
+    """The cases in at most ``jobs`` groups of similar size; the cases a figure needs together stay together."""
+    from .plotting import FIGURES
+
+    parts: list[list[str]] = [[n] for n in names]
+    for _, needed, _ in FIGURES.values():
+        linked = [p for p in parts if any(n in needed for n in p)]
+        if len(linked) > 1:
+            merged = [n for p in linked for n in p]
+            parts = [p for p in parts if p not in linked] + [merged]
+    groups: list[list[str]] = [[] for _ in range(min(jobs, len(parts)))]
+    for part in sorted(parts, key=len, reverse=True):  # largest first, into the smallest group
+        min(groups, key=len).extend(part)
+    return [sorted(g, key=names.index) for g in groups if g]
+
+
+def _reproduce_group(
+    names: list[str], out: Path, figures: bool, npz: bool, progress: bool, view: bool, speed: float
+) -> tuple[dict[str, Any], list[str]]:
+    """Run cases as one batch, write their logs and the figures they make; return (summaries, figure files)."""
+    from .experiments import run_scenarios
+
     # every case in one list: the engine simulates those that can share a batch together
-    runs = dict(zip(names, experiments.run_scenarios(names, progress=progress), strict=True))
+    runs = dict(zip(names, run_scenarios(names, progress=progress), strict=True))
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -104,27 +189,8 @@ def reproduce(
 
         written = [p.name for p in write_figures(runs, out)]
         if "ideal" in runs and runs["ideal"].momentum is not None:
-
             written.append(Path(write_momentum_figure(runs["ideal"], out)).name)
-    summary = {
-        "generated_by": f"elasticjoint {__version__}: elasticjoint reproduce",
-        "cases_run": names,
-        "wall_time_total": time.perf_counter() - started,
-        "phases": [
-            {"letter": p.letter, "start": p.start, "end": p.end, "contact": p.contact, "named_by": p.named_by}
-            for p in PHASES
-        ],
-        "phase_labels_note": "A-G are the report's phase letters (section 5.1); the report leaves 23-26 s and "
-        "29-30 s unnamed: this project calls them FG and H.",
-        "figures": written,
-        "cases": {name: run.summary() for name, run in runs.items()},
-    }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
-    if doc is not None:
-        from .reproduction import write_reproduction
-
-        write_reproduction(summary, doc)
-    return summary
+    return {name: run.summary() for name, run in runs.items()}, written
 
 
 def _json_default(x: Any) -> Any:
@@ -164,6 +230,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 progress=not args.quiet,
                 view=args.view,
                 speed=args.speed,
+                jobs=args.jobs,
             )
             for name, case in summary["cases"].items():
                 momentum = case.get("momentum", {}).get("contacts_detected_count", "-")

@@ -30,6 +30,7 @@ __all__ = [
     "PROFILES",
     "report_contacts",
     "contact_labels",
+    "contact_force_series",
 ]
 
 #: Time profiles of a point force.
@@ -478,6 +479,16 @@ def report_contacts(link3: str = "link3", link2: str = "link2", tip: str = "tool
             PointForce(link2, (0.0, 0.0, -35.0), 26.0, 29.0, offset=(0.35, 0.0, 0.0), label="G"),
         ]
     )
+
+
+def contact_force_series(contact: PointForce, t: np.ndarray) -> np.ndarray:
+    """:meth:`PointForce.value` at every time of ``t``: (N, 3) [N], zero where it does not act."""
+    t = np.asarray(t, dtype=float)
+    active = (contact.start < t) & (t < contact.end)
+    scale = active.astype(float)
+    if contact.profile == "ramp":
+        scale = np.where(active, (t - contact.start) / (contact.end - contact.start), 0.0)
+    return scale[:, None] * np.asarray(contact.force)[None, :]
 
 
 def contact_labels(schedule: Sequence[PointForce] | ContactSchedule) -> list[str]:

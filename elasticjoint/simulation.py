@@ -298,14 +298,15 @@ def _is_numbers(x: Any) -> bool:
 
 
 class _MonitorStage:
-    """The monitors of ``V`` variants: stacked into one batch update where their class allows it.
+    """The monitors of ``V`` variants: stacked into batch updates where their class allows it.
 
     One variant: each monitor's ``update`` is called with the (n,) measurement.
-    A batch: the monitors at the same position of every variant's list that
-    share a ``batch_group()`` are replaced, for the run, by their class's
-    ``stack(monitors)`` (one update on (m, n) rows); afterwards every original
-    monitor gets the state it would have after a run of its own (``restore``).
-    Any other monitor is updated variant by variant with its own row.
+    A batch: the monitors (of any variant, at any position of its list) that
+    share a ``batch_group()`` and a Pinocchio model are replaced, for the run,
+    by their class's ``stack(monitors)``, one update on the rows of their
+    variants; afterwards every original monitor gets the state it would have
+    after a run of its own (``restore``). Any other monitor is updated
+    variant by variant with its own row.
     """
 
     def __init__(self, monitor_lists: Sequence[Sequence[Any]], N: int) -> None:
@@ -313,7 +314,9 @@ class _MonitorStage:
         self.V = len(self.lists)
         self.N = N
         self.rows: dict[tuple[int, int], list[Any]] = {}
-        self.stacks: list[tuple[Any, list[int], int, Any]] = []  # (stacked, variants, slot, log (N, m[, k]))
+        #: per stack: [stacked monitor, variants of its rows (array), its members (v, j), log (N, rows[, k])]
+        self.stacks: list[list[Any]] = []
+        self.where: dict[tuple[int, int], tuple[int, int]] = {}  # (v, j) -> (stack, row)
         self.generic: list[tuple[int, int, Any]] = []
         for ms in self.lists:
             for m in ms:
@@ -323,49 +326,42 @@ class _MonitorStage:
         if self.V == 1:
             self.single = [(m.update, self.rows.setdefault((0, j), []).append) for j, m in enumerate(self.lists[0])]
             return
-        slots = max((len(ms) for ms in self.lists), default=0)
-        for j in range(slots):
-            groups: dict[Any, list[int]] = {}
-            for v, ms in enumerate(self.lists):
-                if j >= len(ms):
-                    continue
-                m = ms[j]
-                if callable(getattr(type(m), "stack", None)) and callable(getattr(m, "batch_group", None)):
-                    groups.setdefault(m.batch_group(), []).append(v)
-                else:
+        groups: list[tuple[Any, Any, list[tuple[int, int]]]] = []  # (group key, model, members)
+        for v, ms in enumerate(self.lists):
+            for j, m in enumerate(ms):
+                if not (callable(getattr(type(m), "stack", None)) and callable(getattr(m, "batch_group", None))):
                     self.generic.append((v, j, m))
                     self.rows[v, j] = []
-            for variants in groups.values():
-                # one stack per Pinocchio model (equal models share one)
-                by_model: list[tuple[Any, list[int]]] = []
-                for v in variants:
-                    model = getattr(self.lists[v][j], "robot", None)
-                    model = getattr(model, "model", None)
-                    for known, members in by_model:
-                        if known is model or known == model:
-                            members.append(v)
-                            break
-                    else:
-                        by_model.append((model, [v]))
-                for _, members in by_model:
-                    monitors = [self.lists[v][j] for v in members]
-                    self.stacks.append((type(monitors[0]).stack(monitors), members, j, None))
+                    continue
+                key, model = m.batch_group(), getattr(getattr(m, "robot", None), "model", None)
+                for gkey, gmodel, members in groups:
+                    if gkey == key and (gmodel is model or gmodel == model):
+                        members.append((v, j))
+                        break
+                else:
+                    groups.append((key, model, [(v, j)]))
+        for _, _, members in groups:
+            monitors = [self.lists[v][j] for v, j in members]
+            variants = np.array([v for v, _ in members])
+            every = variants.size == self.V and bool(np.all(variants == np.arange(self.V)))
+            self.stacks.append([type(monitors[0]).stack(monitors), None if every else variants, members, None])
+            for row, vj in enumerate(members):
+                self.where[vj] = (len(self.stacks) - 1, row)
 
     def update(self, k: int, t: float, meas: Measurement, tau_prev: np.ndarray) -> None:
         if self.V == 1:
             for update, append in self.single:
                 append(update(t, meas, tau_prev))
             return
-        for i, (stacked, variants, _, log) in enumerate(self.stacks):
-            if len(variants) == self.V:
+        for stack in self.stacks:
+            stacked, r, _, log = stack
+            if r is None:
                 out = stacked.update(t, meas, tau_prev)
             else:
-                r = variants
                 sub = Measurement(t, meas.q[r], meas.dq[r], meas.theta[r], meas.dtheta[r], meas.tau_J[r])
                 out = stacked.update(t, sub, tau_prev[r])
             if log is None:
-                log = np.empty((self.N, *np.shape(out)))
-                self.stacks[i] = (stacked, variants, self.stacks[i][2], log)
+                log = stack[3] = np.empty((self.N, *np.shape(out)))
             log[k] = out
         rows: dict[int, tuple[Measurement, np.ndarray]] = {}
         for v, j, m in self.generic:
@@ -380,8 +376,8 @@ class _MonitorStage:
             if (v, j) in self.rows:
                 arr = np.asarray(self.rows[v, j], dtype=float)
             else:
-                stacked, variants, _, log = next(s for s in self.stacks if s[2] == j and v in s[1])
-                arr = np.ascontiguousarray(log[:, variants.index(v)])
+                i, row = self.where[v, j]
+                arr = np.ascontiguousarray(self.stacks[i][3][:, row])
             by_name.setdefault(m.name, []).append(arr)
         out = {}
         for name, arrs in by_name.items():
@@ -392,8 +388,8 @@ class _MonitorStage:
 
     def finish(self) -> None:
         """Leave every original monitor in the state a run of its own leaves it in."""
-        for stacked, variants, j, _ in self.stacks:
-            for row, v in enumerate(variants):
+        for stacked, _, members, _ in self.stacks:
+            for row, (v, j) in enumerate(members):
                 self.lists[v][j].restore(stacked.snapshot(row=row))
 
 

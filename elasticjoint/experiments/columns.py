@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..contacts import BoundSchedule, contact_labels
+from ..contacts import BoundSchedule, contact_force_series, contact_labels
 from ..monitors.momentum import isolate_series
 from ..result import SimulationResult
 from ..robot import ElasticRobot
@@ -39,33 +39,41 @@ def add_log_columns(
         bound: the contact schedule bound to ``robot``.
         threshold: the energy residual's threshold [W].
     """
-    model, data = robot.model, robot.model.createData()
-    fid = robot.frame_id(robot.tip_frame)
+    # one kinematics pass per sample (positions and velocities) gives the tool tip and every
+    # contact point: the contact points are frames of the same model copy as the tip's
+    points = bound.points
+    model, data = points.model, points.data
+    fid = model.getFrameId(robot.tip_frame)
+    contact_frames = [p.frame_id for p in points.points]
     N = result.t.size
     qd, dqd = np.asarray(traj.q), np.asarray(traj.dq)
     arrays = {name: np.empty((N, 3)) for name in ("tip", "tip_d", "tip_v", "tip_vd")}
+    contact_points = np.empty((N, len(contact_frames), 3))
+    kinematics, frames = pin.forwardKinematics, pin.updateFramePlacements
+    velocity, aligned = pin.getFrameVelocity, pin.LOCAL_WORLD_ALIGNED
+    oMf = data.oMf
     for k in range(N):
-        J = pin.computeFrameJacobian(model, data, result.q[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-        arrays["tip"][k] = data.oMf[fid].translation
-        arrays["tip_v"][k] = J @ result.dq[k]
-        J = pin.computeFrameJacobian(model, data, qd[k], fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-        arrays["tip_d"][k] = data.oMf[fid].translation
-        arrays["tip_vd"][k] = J @ dqd[k]
+        kinematics(model, data, result.q[k], result.dq[k])
+        frames(model, data)
+        arrays["tip"][k] = oMf[fid].translation
+        arrays["tip_v"][k] = velocity(model, data, fid, aligned).linear
+        for j, f in enumerate(contact_frames):
+            contact_points[k, j] = oMf[f].translation
+        kinematics(model, data, qd[k], dqd[k])
+        frames(model, data)
+        arrays["tip_d"][k] = oMf[fid].translation
+        arrays["tip_vd"][k] = velocity(model, data, fid, aligned).linear
     cols = result.columns
     for name, arr in arrays.items():
         for i, ax in enumerate("xyz"):
             cols[f"{name}_{ax}"] = arr[:, i]
-    labels = contact_labels(bound.schedule)
-    if labels:
-        points = np.empty((N, len(labels), 3))
-        forces = np.empty((N, len(labels), 3))
-        for k in range(N):
-            points[k], forces[k] = bound.points_and_forces(result.t[k], result.q[k])
-        for j, lab in enumerate(labels):
-            for i, ax in enumerate("xyz"):
-                cols[f"contact_{lab}_p{ax}"] = points[:, j, i]
-            for i, ax in enumerate("xyz"):
-                cols[f"contact_{lab}_f{ax}"] = forces[:, j, i]
+    t = result.t
+    for j, (lab, c) in enumerate(zip(contact_labels(bound.schedule), bound.schedule, strict=True)):
+        for i, ax in enumerate("xyz"):
+            cols[f"contact_{lab}_p{ax}"] = np.ascontiguousarray(contact_points[:, j, i])
+        force = contact_force_series(c, t)
+        for i, ax in enumerate("xyz"):
+            cols[f"contact_{lab}_f{ax}"] = np.ascontiguousarray(force[:, i])
     cols["collision"] = (np.abs(result.signals["sigma"]) > threshold).astype(np.int8)
 
 

@@ -97,9 +97,11 @@ def check_batch_sample(
             raise MeasurementError(name, getattr(value, "shape", value), f"must be an array of shape (V, {n})")
     if not isinstance(tau_m, np.ndarray) or tau_m.shape != shape:
         raise MeasurementError("tau_m", getattr(tau_m, "shape", tau_m), f"must be an array of shape {shape}")
-    arrays = [getattr(measurement, name) for name in _FIELDS] + [tau_m]
-    if not all(math.isfinite(float(a.sum())) for a in arrays):
-        for name, value in zip((*_FIELDS, "tau_m"), arrays, strict=True):
+    m = measurement
+    # the sum of all entries is finite exactly when every entry is (unless it overflows: check each)
+    if not math.isfinite(m.q.sum() + m.dq.sum() + m.theta.sum() + m.dtheta.sum() + m.tau_J.sum() + tau_m.sum()):
+        for name in (*_FIELDS, "tau_m"):
+            value = tau_m if name == "tau_m" else getattr(m, name)
             if not np.all(np.isfinite(value)):
                 raise MeasurementError(name, value, "must be finite")
     return V

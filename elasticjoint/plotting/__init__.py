@@ -11,6 +11,7 @@ from .momentum import MARGIN, plot_sigma_and_momentum, write_momentum_figure
 from .report import (
     DPI,
     FIGSIZE,
+    FIGURE_FILES,
     FIGURES,
     ZOOM_WINDOWS,
     measurements,
@@ -31,6 +32,7 @@ __all__ = [
     "plot_friction_zoom",
     "measurements",
     "FIGURES",
+    "FIGURE_FILES",
     "write_figures",
     "ZOOM_WINDOWS",
     "FIGSIZE",

@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from ..experiments import ScenarioRun
 
 __all__ = [
+    "FIGURE_FILES",
     "plot_overview",
     "plot_tool_tip",
     "plot_elastic_torque",
@@ -340,6 +341,10 @@ FIGURES: dict[int, tuple[str, tuple[str, ...], Callable[[Mapping[str, ScenarioRu
     17: ("fig17_friction_compare", _SWEEP, lambda r: plot_friction_compare([r[n] for n in _SWEEP])),
     18: ("fig18_friction_compare", _SWEEP[::3], lambda r: plot_friction_zoom(*(r[n] for n in _SWEEP[::3]))),
 }
+
+
+#: The files :func:`write_figures` and ``reproduce`` write, in figure order (the momentum figure last).
+FIGURE_FILES: tuple[str, ...] = (*(FIGURES[n][0] for n in sorted(FIGURES)), "momentum-ideal")
 
 
 def write_figures(
