@@ -225,7 +225,11 @@ class ControlStage:
         self.V, self.n = len(controllers), n
         self.controllers = list(controllers)
         self.constant = np.array([np.zeros(n) if c is None else c for c in constants], dtype=float).reshape(-1, n)
-        pd_rows = [i for i, c in enumerate(controllers) if isinstance(c, MotorPDController)]
+        # the PD law is evaluated together for controllers whose call is MotorPDController's own
+        pd_rows = [
+            i for i, c in enumerate(controllers)
+            if isinstance(c, MotorPDController) and type(c).__call__ is MotorPDController.__call__
+        ]
         self.pd_rows = np.array(pd_rows, dtype=int)
         self.pd_all = len(pd_rows) == self.V
         self.pd = _StackedPD([controllers[i] for i in pd_rows]) if pd_rows and self.V > 1 else None

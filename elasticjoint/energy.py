@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["rowdot", "link_energies", "total_energy"]
+__all__ = ["rowdot", "link_energies", "total_energy", "measured_energy"]
 
 
 def rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -41,3 +41,20 @@ def total_energy(
     kinetic, potential = link_energies(model, data, q, dq)
     d = theta - q
     return kinetic + 0.5 * rowdot(motor_inertia * dtheta, dtheta) + potential + 0.5 * rowdot(stiffness * d, d)
+
+
+def measured_energy(
+    kinetic: np.ndarray,
+    potential: np.ndarray,
+    half_b: np.ndarray,
+    dtheta: np.ndarray,
+    elastic: np.ndarray,
+) -> np.ndarray:
+    """``E_J`` from its parts as a monitor estimates it: ``T + U_g + 1/2 dtheta^T B dtheta + U_elastic``.
+
+    ``half_b`` is ``B / 2``; ``elastic`` the elastic energy from the encoders or
+    the torque sensors; rows of (V, n) arrays, or one (n,) sample (a float).
+    """
+    if np.ndim(dtheta) == 1:
+        return kinetic + potential + float((half_b * dtheta).dot(dtheta)) + elastic
+    return kinetic + potential + rowdot(half_b * dtheta, dtheta) + elastic

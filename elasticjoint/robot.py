@@ -457,16 +457,14 @@ class ElasticRobot:
         return 0.5 * float(np.dot(self.joint_stiffness * d, d))
 
     def total_energy(self, q: ArrayLike, dq: ArrayLike, theta: ArrayLike, dtheta: ArrayLike) -> float:
-        """Total mechanical energy ``E_J`` [J] (eq. 8)."""
-        return (
-            self.link_kinetic_energy(q, dq)
-            + self.motor_kinetic_energy(dtheta)
-            + self.gravity_potential(q)
-            + self.elastic_potential(q, theta)
-        )
+        """Total mechanical energy ``E_J`` [J] (eq. 8), by :func:`elasticjoint.energy.total_energy`."""
+        from .energy import total_energy
+
+        rows = [self._vector(name, x)[None, :] for name, x in (("q", q), ("dq", dq), ("theta", theta), ("dtheta", dtheta))]
+        return float(total_energy(self.model, self.data, self.motor_inertia, self.joint_stiffness, *rows)[0])
 
     def motor_friction_torque(self, dtheta: ArrayLike) -> np.ndarray:
-        """``tau_F(theta_dot)`` [Nm], the torque motor friction takes away."""
+        """``tau_F(dtheta)`` [Nm], the torque motor friction takes away."""
         return self.motor_friction.torque(self._vector("dtheta", dtheta))
 
     def power_terms(

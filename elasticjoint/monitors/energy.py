@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..energy import link_energies, rowdot
+from ..energy import link_energies, measured_energy, rowdot
 from ..errors import MeasurementError, ParameterError
 from ..friction import FrictionModel, NoFriction, ViscousFriction
 from ..robot import ElasticRobot, _friction
@@ -186,7 +186,7 @@ class EnergyResidual:
             elastic = np.where(
                 p.encoders, rowdot(p.half_k * D, D), rowdot(p.half_inv_k * measurement.tau_J, measurement.tau_J)
             )
-        energy = kinetic + potential + rowdot(p.half_b * DTH, DTH) + elastic
+        energy = measured_energy(kinetic, potential, p.half_b, DTH, elastic)
         friction_power = rowdot(DTH, p.viscous * DTH)
         for v, f in p.nonlinear:
             friction_power[v] = f.power(DTH[v])
@@ -216,7 +216,7 @@ class EnergyResidual:
             elastic = float(np.dot(self._half_k * d, d))
         else:
             elastic = float(np.dot(self._half_inv_k * m.tau_J, m.tau_J))
-        return kinetic + potential + float(np.dot(self._half_b * m.dtheta, m.dtheta)) + elastic
+        return measured_energy(kinetic, potential, self._half_b, m.dtheta, elastic)
 
     def update(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> float | np.ndarray:
         """Advance to sample ``t`` and return ``sigma`` [W].
@@ -238,6 +238,7 @@ class EnergyResidual:
         else:
             tau_J = measurement.tau_J
             elastic = float((self._half_inv_k * tau_J).dot(tau_J))
+        # measured_energy's operations, written out: this runs at the control rate
         energy = kinetic + potential + float((self._half_b * dtheta).dot(dtheta)) + elastic
         if self._no_friction:
             friction_power = 0.0
