@@ -159,7 +159,7 @@ class BoundSchedule:
             return any(c.active(t0) for c in self.schedule.contacts)
         return any(c.start < t1 and c.end > t0 for c in self.schedule.contacts)
 
-    def __call__(self, t: float, q: np.ndarray) -> np.ndarray:
+    def __call__(self, t: float, q: np.ndarray, dq: np.ndarray | None = None) -> np.ndarray:
         """External joint torque ``sum_i J_i(q)^T F_i(t)`` [Nm] at time ``t``."""
         tau = None
         for start, end, ramp, force, point in self._items:
@@ -210,7 +210,7 @@ class PointForceTorque:
             return any(start < t0 < end for start, end, *_ in self.items)
         return any(start < t1 and end > t0 for start, end, *_ in self.items)
 
-    def __call__(self, t: float, q: np.ndarray) -> np.ndarray:
+    def __call__(self, t: float, q: np.ndarray, dq: np.ndarray | None = None) -> np.ndarray:
         """External joint torque [Nm] at time ``t`` and link position ``q``."""
         return self._function(tuple(range(len(self.items))))(t, q)
 
@@ -244,7 +244,7 @@ class PointForceTorque:
             start, end, ramp, force, fid = items[0]
             if not ramp:
 
-                def constant(t: float, q: np.ndarray) -> np.ndarray:
+                def constant(t: float, q: np.ndarray, dq: np.ndarray | None = None) -> np.ndarray:
                     if start < t < end:
                         return force.dot(jacobian(model, data, q, fid, frame)[:3])
                     return zeros
@@ -252,14 +252,14 @@ class PointForceTorque:
                 return constant
             span = end - start
 
-            def ramped(t: float, q: np.ndarray) -> np.ndarray:
+            def ramped(t: float, q: np.ndarray, dq: np.ndarray | None = None) -> np.ndarray:
                 if start < t < end:
                     return (force * ((t - start) / span)).dot(jacobian(model, data, q, fid, frame)[:3])
                 return zeros
 
             return ramped
 
-        def several(t: float, q: np.ndarray) -> np.ndarray:
+        def several(t: float, q: np.ndarray, dq: np.ndarray | None = None) -> np.ndarray:
             tau = None
             for start, end, ramp, force, fid in items:
                 if start < t < end:
@@ -294,11 +294,15 @@ class _PointMassTorque:
         pin.rneaInParallel(self.threads, self.pool, q.T, zeros.T, zeros.T, out.T)
 
 
-ExternalTorque = Callable[[float, np.ndarray], np.ndarray]
+ExternalTorque = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
 def resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque | None, Any]:
-    """``simulate``'s ``external`` as (callable ``(t, q) -> tau_ext`` or None, activity test or None).
+    """``simulate``'s ``external`` as (callable ``(t, q, dq) -> tau_ext`` or None, activity test or None).
+
+    A callable ``(t, q) -> tau_ext`` is called with the link position; one with
+    the attribute ``uses_velocity = True`` as ``(t, q, dq)``, with the link
+    velocity too (a contact with damping, say). A bound schedule is returned as it is.
 
     Raises:
         ParameterError: a constant that is not ``n`` finite torques.
@@ -308,12 +312,17 @@ def resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque
     if hasattr(external, "bind"):
         external = external.bind(robot)
     active = getattr(external, "active_between", None)
-    if callable(external):
+    if isinstance(external, BoundSchedule):
         return external, active
+    if callable(external):
+        if getattr(external, "uses_velocity", False):
+            return external, active
+        fn = external
+        return (lambda t, q, dq: fn(t, q)), active
     const = np.asarray(external, dtype=float)
     if const.shape != (robot.n,) or not np.all(np.isfinite(const)):
         raise ParameterError("external", external, f"must be a callable or {robot.n} finite torques [Nm]")
-    return (lambda t, q: const), None
+    return (lambda t, q, dq: const), None
 
 
 class ContactTorques:
@@ -398,7 +407,7 @@ class ContactTorques:
             only = acting[0][1]
             extra, zeros = self._extra, self._zeros
 
-            def evaluate_only(t: float, q: np.ndarray) -> np.ndarray:
+            def evaluate_only(t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
                 first = True
                 for start, end, ramp, torque in only:
                     if start < t < end:
@@ -415,17 +424,17 @@ class ContactTorques:
 
             return evaluate_only
 
-        def evaluate(t: float, q: np.ndarray) -> np.ndarray:
+        def evaluate(t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
             out[...] = 0.0
             for idx, terms, acc, term, zeros in acting:
                 self._group(t, q, idx, terms, acc, term, zeros, out)
             for i, fn in generic:
-                out[i] = fn(t, q[i].copy())
+                out[i] = fn(t, q[i].copy(), dq[i].copy())
             return out
 
         return evaluate
 
-    def at_sample(self, t: float, q: np.ndarray) -> np.ndarray | None:
+    def at_sample(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray | None:
         """The logged ``tau_ext`` at a control instant (a contact acting at ``t`` itself), or None for zero."""
         if not self.any:
             return None
@@ -433,13 +442,13 @@ class ContactTorques:
             if self._fast is not None:
                 return self._fast(t, q) if self._fast.active_between(t, t) else None
             fn, active = self._fn, self._active
-            return fn(t, q) if active is None or active(t, t) else None
+            return fn(t, q, dq) if active is None or active(t, t) else None
         out = np.zeros((self.V, self.n))
         for idx, terms, acc, term, zeros in self.groups:
             self._group(t, q, idx, terms, acc, term, zeros, out)
         for i, fn, active in self.generic:
             if active is None or active(t, t):
-                out[i] = fn(t, q[i].copy())
+                out[i] = fn(t, q[i].copy(), dq[i].copy())
         return out
 
     @staticmethod

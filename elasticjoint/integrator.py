@@ -54,7 +54,7 @@ from .robot import ElasticRobot, State
 
 __all__ = ["SemiImplicitEuler", "StormerVerlet", "SymplecticEuler", "INTEGRATORS", "make_integrator"]
 
-ExternalTorque = Callable[[float, np.ndarray], np.ndarray]
+ExternalTorque = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
 def _split_friction(model: FrictionModel, n: int) -> tuple[np.ndarray, FrictionModel | None]:
@@ -287,7 +287,7 @@ class SemiImplicitEuler:
         if tau_ext is None:
             self.advance(tau_m, 1)
         else:
-            self.advance(tau_m, 1, lambda t, q: tau_ext)
+            self.advance(tau_m, 1, lambda t, q, dq: tau_ext)
 
     def _start(self, tau_m: np.ndarray) -> None:
         """Hold ``tau_m`` in both work vectors; the link torque of the current state."""
@@ -313,8 +313,8 @@ class SemiImplicitEuler:
         Args:
             tau_m: motor torque over the steps, (n,) (a batch: (V, n), or (n,) for every variant).
             substeps: number of plant steps.
-            external: None, or ``external(t, q) -> tau_ext`` [Nm], evaluated before
-                step ``i`` at ``t = t0 + i * h`` with the link position of that step
+            external: None, or ``external(t, q, dq) -> tau_ext`` [Nm], evaluated before
+                step ``i`` at ``t = t0 + i * h`` with the link position and velocity of that step
                 (a batch passes and expects (V, n) arrays).
             t0: time of the current state [s].
         """
@@ -332,7 +332,7 @@ class SemiImplicitEuler:
         """A batch's ``(t, Q) -> (1, n)`` torque as the single run's ``(t, q) -> (n,)``."""
         if external is None or self._single:
             return external
-        return lambda t, q: external(t, q[None, :])[0]
+        return lambda t, q, dq: external(t, q[None, :], dq[None, :])[0]
 
     def _advance_plain(self, substeps: int) -> None:
         """The common case: ABA into the work vector, one product into the other one."""
@@ -358,14 +358,14 @@ class SemiImplicitEuler:
         z0, q0, dq0, tau0, ddq0, out0 = w0.z, w0.q, w0.dq, w0.tau, w0.ddq, w0.target
         z1, q1, dq1, tau1, ddq1, out1 = w1.z, w1.q, w1.dq, w1.tau, w1.ddq, w1.target
         for i in range(0, substeps - 1, 2):
-            add(tau0, external(t0 + i * h, q0), out=tau_in)
+            add(tau0, external(t0 + i * h, q0, dq0), out=tau_in)
             ddq0[:] = aba(model, data, q0, dq0, tau_in)
             P.dot(z0, out=out1)
-            add(tau1, external(t0 + (i + 1) * h, q1), out=tau_in)
+            add(tau1, external(t0 + (i + 1) * h, q1, dq1), out=tau_in)
             ddq1[:] = aba(model, data, q1, dq1, tau_in)
             P.dot(z1, out=out0)
         if substeps & 1:
-            add(tau0, external(t0 + (substeps - 1) * h, q0), out=tau_in)
+            add(tau0, external(t0 + (substeps - 1) * h, q0, dq0), out=tau_in)
             ddq0[:] = aba(model, data, q0, dq0, tau_in)
             P.dot(z0, out=out1)
             out0[:] = out1
@@ -385,7 +385,7 @@ class SemiImplicitEuler:
         if external is not None or self._link_nonlinear is not None:
             link = self._tau_in_v
             if external is not None:
-                np.add(w.TAU, external(t, w.Q), out=link)
+                np.add(w.TAU, external(t, w.Q, w.DQ), out=link)
             else:
                 link[...] = w.TAU
             for v, f in enumerate(self._link_nonlinear_v):
@@ -417,7 +417,7 @@ class SemiImplicitEuler:
             return w.tau
         tau_in = self._tau_in
         if external is not None:
-            np.add(w.tau, external(t, w.q), out=tau_in)
+            np.add(w.tau, external(t, w.q, w.dq), out=tau_in)
         else:
             tau_in[:] = w.tau
         if self._link_nonlinear is not None:

@@ -155,7 +155,8 @@ def simulate(
             rate (an object with ``reset()`` is reset first). Excludes ``tau_m``.
         tau_m: a constant motor torque [Nm] (default: zero) when there is no controller.
         external: external joint torque: None, a constant (n,) array [Nm], a
-            callable ``(t, q) -> tau_ext`` evaluated at every plant step, or an
+            callable ``(t, q) -> tau_ext`` evaluated at every plant step (called
+            ``(t, q, dq)`` if it has the attribute ``uses_velocity = True``), or an
             object with ``bind(robot)`` returning such a callable (a contact schedule).
         sensors: the measurement model the controller and monitors see (default: ideal).
         monitors: objects with ``name`` and ``update(t, measurement, tau_m)``;
@@ -450,7 +451,7 @@ def _simulate_lockstep(
             command = command_at(t_k, meas)
             monitors.update(k, t_k, meas, tau_prev)
             if contacts.any:
-                ext = contacts.at_sample(t_k, q)
+                ext = contacts.at_sample(t_k, q, dq)
                 if ext is not None:
                     tau_ext_log[k] = ext
             state_log[k] = buffer

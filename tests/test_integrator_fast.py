@@ -72,7 +72,7 @@ def test_advance_equals_repeated_steps_of_one_period(elbow_viscous, cls):
     a, b = cls(elbow_viscous, 1e-4), cls(elbow_viscous, 1e-4)
     a.set_state(STATE)
     b.set_state(STATE)
-    ext = lambda t, q: np.array([0.0, 3.0 * q[1], 1.0])  # noqa: E731
+    ext = lambda t, q, dq=None: np.array([0.0, 3.0 * q[1], 1.0])  # noqa: E731
     for k in range(20):
         a.advance(TAU, 10, ext, k * 1e-3)
         if cls is SemiImplicitEuler:

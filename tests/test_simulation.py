@@ -405,3 +405,27 @@ def test_bad_sensor_model():
         SensorModel(torque=-0.1)
     with pytest.raises(ParameterError, match="estimated"):
         SensorModel(velocity="estimated")
+
+
+def test_an_external_torque_that_uses_the_velocity_is_given_it(elbow):
+    # -c dq as an external torque called with (t, q, dq) is the plant's own viscous link friction c:
+    # the semi-implicit step evaluates both at the velocity at the start of each plant step
+    from elasticjoint.friction import ViscousFriction
+
+    c = np.array([0.5, 1.0, 0.3])
+
+    class Damper:
+        uses_velocity = True
+
+        def __call__(self, t, q, dq):
+            return -c * dq
+
+    state = elbow.equilibrium_state(Q_START)
+    state = elbow.state(state.q, np.array([0.5, -0.4, 0.8]), state.theta, state.dtheta)
+    tau = elbow.gravity(Q_START)
+    a = simulate(elbow, 0.3, state, tau_m=tau, external=Damper())
+    b = simulate(elbow.with_parameters(link_friction=ViscousFriction(c)), 0.3, state, tau_m=tau)
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.dq, b.dq, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(a.tau_ext[1:], -c * a.dq[1:], rtol=0, atol=1e-12)  # logged as it acted
+    assert np.abs(a.dq - simulate(elbow, 0.3, state, tau_m=tau).dq).max() > 1e-2  # the damper acts
