@@ -519,6 +519,8 @@ class StormerVerlet(SemiImplicitEuler):
             mid.ddq[:] = aba(model, data, mid.q, mid.dq, link_torque)
             kick.dot(mid.z, out=w.state_and_torque)  # x', v', tau(x')
             w.ddq[:] = mid.ddq  # a_prev of the next step
+            if motor_f is not None:  # and the motor friction the next drift predicts with
+                w.f[:] = mid.f
 
     def _advance_verlet_batch(self, substeps: int, external: ExternalTorque | None, t0: float) -> None:
         h = self.h
@@ -528,6 +530,8 @@ class StormerVerlet(SemiImplicitEuler):
             self._batch_aba(mid, self._batch_link_torque(mid, external, t0 + (i + 0.5) * h))
             self._product(self._P, self._PT, self._Pb, mid.Z, w.STATE_AND_TORQUE)
             w.DDQ[...] = mid.DDQ
+            if w.F is not None:
+                w.F[...] = mid.F
 
 
 class SymplecticEuler(SemiImplicitEuler):

@@ -18,7 +18,7 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
-from elasticjoint import CoulombViscousFriction, SemiImplicitEuler, State, simulate
+from elasticjoint import CoulombViscousFriction, ParameterError, SemiImplicitEuler, State, simulate
 from elasticjoint.contacts import ContactSchedule, PointForce, PointForceTorque, report_contacts
 from elasticjoint.integrator import StormerVerlet, make_integrator
 from elasticjoint.result import _csv_text
@@ -99,7 +99,7 @@ def _max_error(robot, integrator, h, T, reference, **kw):
     return float(np.abs(res.q - reference.q).max())
 
 
-@pytest.mark.parametrize("case", ["viscous", "damping and link friction"])
+@pytest.mark.parametrize("case", ["viscous", "damping and link friction", "nonlinear link friction"])
 def test_verlet_is_second_order_and_euler_first(make_robot, case):
     robot = make_robot(**FRICTIONS[case])
     T = 0.2
@@ -121,7 +121,7 @@ def test_verlet_stays_second_order_through_a_contact_switching_on(make_robot):
 
 
 def test_make_integrator_names():
-    with pytest.raises(Exception, match="integrator"):
+    with pytest.raises(ParameterError, match="integrator"):
         make_integrator("rk4", None, 1e-4)
 
 
@@ -168,3 +168,21 @@ def test_csv_text_round_trips_floats(rng):
     )
     # a name with a comma is quoted, and read back
     assert list(pd.read_csv(io.StringIO(_csv_text({"a,b": np.zeros(2)}))).columns) == ["a,b"]
+
+
+def test_verlet_is_second_order_with_nonlinear_motor_friction(make_robot):
+    # a smooth Coulomb-like friction of a few Nm: the drift's predicted motor velocity must include it
+    # (an unwritten friction slot there leaves an O(h) error that shows below h = 1e-4 s)
+    robot = make_robot(motor_friction=CoulombViscousFriction(3.0, 0.3, 1.0))
+    n = robot.n
+    q0 = np.linspace(0.2, 0.5, n)
+    state = robot.state(q0, np.linspace(1.0, -1.0, n), q0 + 0.01, 0.5 * np.ones(n))
+    tau = robot.gravity(q0) + 1.0
+    T = 0.2
+    ref = simulate(robot, T, state, tau_m=tau, plant_step=5e-7, integrator="verlet")
+    err = [
+        float(np.abs(simulate(robot, T, state, tau_m=tau, plant_step=h, integrator="verlet").q - ref.q).max())
+        for h in (1.25e-4, 6.25e-5, 3.125e-5)
+    ]
+    assert 3.7 < err[0] / err[1] < 4.3, err
+    assert 3.7 < err[1] / err[2] < 4.3, err
