@@ -82,7 +82,8 @@ def variants(make_robot, trajectory):
         SensorModel(torque=1e-2, seed=5),
     )
     for i, (dv, sens) in enumerate(zip(frictions, sensors, strict=True)):
-        robot = make_robot(motor_friction=dv)
+        extra = {"joint_damping": 1.5, "link_friction": 0.3} if i == 6 else {}  # the internal dissipation
+        robot = make_robot(motor_friction=dv, **extra)
         ctrl = MotorPDController(robot, trajectory)
         tau, ext = None, EARLY
         mons = [

@@ -261,3 +261,26 @@ def test_large_finite_values_are_not_refused_as_non_finite():
     bad = Measurement(0.0, big, big, big, big, np.array([1.0, np.nan, 0.0]))
     with pytest.raises(MeasurementError, match="tau_J"):
         check_sample(0.0, bad, np.zeros(3), 3, None)
+
+
+@pytest.mark.parametrize("link_friction", [0.4, "coulomb"], ids=["viscous link friction", "coulomb link friction"])
+def test_joint_damping_and_link_friction_are_removed_from_the_balance(link_friction):
+    # eq. 9 with D_J and link friction: dE/dt = dq^T tau_ext + dtheta^T (tau_m - tau_F) - P_int; without a
+    # contact sigma must stay at its discretisation level, far below P_int (before: sigma = -P_int)
+    import elasticjoint as ej
+    from elasticjoint.friction import CoulombViscousFriction
+    from elasticjoint.trajectories import report_joint_trajectory
+
+    link = CoulombViscousFriction(0.3, 0.2, 0.05) if link_friction == "coulomb" else link_friction
+    robot = ej.load_robot("elbow3r", joint_damping=2.0, link_friction=link)
+    traj = report_joint_trajectory(np.arange(3001) * 1e-3)
+    monitor = EnergyResidual(robot, 900.0, robot.motor_friction)
+    res = ej.simulate(
+        robot, 3.0, robot.equilibrium_state(traj.q[0]), controller=ej.MotorPDController(robot, traj), monitors=[monitor]
+    )
+    rel = res.dtheta - res.dq
+    p_int = np.einsum("ij,ij->i", rel, robot.joint_damping * rel) + np.einsum(
+        "ij,ij->i", res.dq, robot.link_friction.torque(res.dq)
+    )
+    assert p_int.max() > 0.02  # the robot dissipates inside
+    assert np.abs(res.signals["sigma"][50:]).max() < 0.005 * p_int.max()

@@ -12,8 +12,14 @@ energy that entered over the interval is the energy change minus the work of
 the motors net of friction::
 
     dE_ext,k = (E_k - E_{k-1}) - tau_{m,k-1}^T (theta_k - theta_{k-1}) + W_F,k
-    W_F,k    = T/2 ( theta_dot_{k-1}^T tau_F(theta_dot_{k-1}) + theta_dot_k^T tau_F(theta_dot_k) )
+    W_F,k    = T/2 ( P_F,k-1 + P_F,k ),   P_F = dtheta^T tau_F(dtheta) + P_int
+    P_int    = (dtheta - dq)^T D_J (dtheta - dq) + dq^T tau_Fq(dq)
     sigma_k  = a sigma_{k-1} + (1 - a) dE_ext,k / T,        a = exp(-k_sigma T)
+
+``P_int`` is what the robot dissipates inside, in its joint damping ``D_J``
+and its link friction ``tau_Fq`` (the monitor's robot model's; zero for the
+report's robot): the power balance of eq. 9 loses it as it loses the motor
+friction power, so the residual removes it too.
 
 This is the exact zero-order-hold discretisation of the filter: for a motor
 torque held constant over the control period its work is exactly
@@ -23,7 +29,8 @@ eq. 8 evaluated on the measurement (kinetic and gravity energy from Pinocchio).
 Friction sign: the report writes motor friction as ``f = -D_v theta_dot``
 (eq. 20) and subtracts it inside the residual, ``theta_dot^T (tau_m - f)``,
 which adds the friction power where it meant to remove it
-(``friction_sign="report"``). The default ``"physical"`` removes it.
+(``friction_sign="report"``). The default ``"physical"`` removes it. The sign
+applies to the motor friction only; ``P_int`` is always removed.
 """
 
 from __future__ import annotations
@@ -105,6 +112,9 @@ class EnergyResidual:
             else None
         )
         self._encoders = elastic_energy == "encoders"
+        self._damping = None if np.all(robot.joint_damping == 0.0) else np.array(robot.joint_damping, dtype=float)
+        self._link_friction = None if robot.link_friction.is_zero else robot.link_friction
+        self._internal = self._damping is not None or self._link_friction is not None
         self._params: _RowParameters | None = None
         self.reset()
 
@@ -190,13 +200,16 @@ class EnergyResidual:
         friction_power = rowdot(DTH, p.viscous * DTH)
         for v, f in p.nonlinear:
             friction_power[v] = f.power(DTH[v])
+        friction_power *= p.sign
+        for v, m in p.internal:
+            friction_power[v] += m._internal_power(DQ[v], DTH[v])
         if self._t is None:
             self.energy0 = energy.copy()
             sigma = np.zeros(V)
         else:
             period = t - self._t
             work = rowdot(tau_m, TH - self._theta)
-            work -= p.sign * 0.5 * period * (self._friction_power + friction_power)
+            work -= 0.5 * period * (self._friction_power + friction_power)
             a = np.array([math.exp(-g * period) for g in p.gains])[p.gain_index]
             sigma = a * self.sigma + (1.0 - a) * (energy - self._energy - work) / period
         self._t = float(t)
@@ -206,6 +219,16 @@ class EnergyResidual:
         self._friction_power = friction_power
         self.sigma = sigma
         return sigma
+
+    def _internal_power(self, dq: np.ndarray, dtheta: np.ndarray) -> float:
+        """Power dissipated inside the robot [W]: ``(dtheta - dq)^T D_J (dtheta - dq) + dq^T tau_Fq(dq)``."""
+        power = 0.0
+        if self._damping is not None:
+            rel = dtheta - dq
+            power += float(rel.dot(self._damping * rel))
+        if self._link_friction is not None:
+            power += self._link_friction.power(dq)
+        return power
 
     def energy(self, m: Measurement) -> float:
         """The monitor's estimate of ``E_J`` (eq. 8) from a measurement [J]."""
@@ -246,12 +269,16 @@ class EnergyResidual:
             friction_power = float(dtheta.dot(self._viscous * dtheta))
         else:
             friction_power = self.friction.power(dtheta)
+        if self._sign < 0.0:
+            friction_power = -friction_power
+        if self._internal:  # joint damping and link friction of the monitor's model: dissipated inside
+            friction_power += self._internal_power(measurement.dq, dtheta)
         if self._t is None:
             self.energy0 = energy
         else:
             period = t - self._t
             work = float(tau_m.dot(theta - self._theta))
-            work -= self._sign * 0.5 * period * (self._friction_power + friction_power)
+            work -= 0.5 * period * (self._friction_power + friction_power)
             a = math.exp(-self.gain * period)
             self.sigma = a * self.sigma + (1.0 - a) * (energy - self._energy - work) / period
         self._t = float(t)
@@ -280,3 +307,4 @@ class _RowParameters:
         self.nonlinear = [
             (v, m.friction) for v, m in enumerate(monitors) if not m._no_friction and m._viscous is None
         ]
+        self.internal = [(v, m) for v, m in enumerate(monitors) if m._internal]
