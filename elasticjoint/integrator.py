@@ -11,12 +11,13 @@ One semi-implicit Euler step of length ``h`` on the state ``(q, dq, theta, dthet
     theta  <- theta  + h dtheta
 
 This is the map MuJoCo's ``Euler`` integrator applies (benchmarks/bench_mujoco.py
-agrees with it to 4e-13 rad). It is symplectic when the mass matrix is constant:
-without gravity the energy ``E_J`` (eq. 8) oscillates in a band of width O(h)
-with no drift. With a configuration-dependent ``M(q)`` driven by gravity the
-velocity update is not symplectic, and in fast free motion the energy drifts at
-a rate O(h) (0.03 J/s at h = 1e-4 s on the 3R tumbling at about 1 rad/s; well
-under 0.01 W in the report's controlled runs). :class:`SymplecticEuler`
+agrees with it to 4e-13 rad). It is symplectic only when the mass matrix is
+constant. With a configuration-dependent ``M(q)`` the velocity update is not
+symplectic, with or without gravity, and in fast free motion the energy
+``E_J`` (eq. 8) drifts at a rate O(h): 0.03 J/s at h = 1e-4 s on the 3R
+tumbling under gravity at about 1 rad/s, 0.007 J/s without gravity from
+dq = (3, 2, -3) rad/s (tests/test_integrator.py); well under 0.01 W in the
+report's controlled runs. :class:`SymplecticEuler`
 (``integrator="symplectic"``) is the momentum-form symplectic Euler, with no
 drift, at about three times the cost; :class:`StormerVerlet` is second order.
 

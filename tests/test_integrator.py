@@ -7,11 +7,12 @@ spatial triple pendulum on springs). Measured at plant step 1e-4 s:
 * ``symplectic`` (momentum form): max |E - E(0)| = 0.12 J with gravity, 0.05 J
   without; the mean energy over the last second is within 0.002 J of the mean
   over the first (no secular drift; the band is 0.12 J peak to peak).
-* ``euler`` (velocity form, the default, the map of MuJoCo's Euler): the same
-  band without gravity and no drift, since ``M(q)`` alone keeps the kinetic
-  energy's Hamiltonian structure only together with the momentum update;
-  with gravity the velocity update is not symplectic and the energy drifts:
-  0.55 J over 20 s at 1e-4 s, 0.26 J at 5e-5 s, an O(h) rate.
+* ``euler`` (velocity form, the default, the map of MuJoCo's Euler): not
+  symplectic whenever ``M`` depends on ``q``, with or without gravity, so its
+  energy drifts at an O(h) rate. With gravity: 0.55 J over 20 s at 1e-4 s,
+  0.26 J at 5e-5 s. Without gravity the drift depends on the motion: from
+  this state it stays below the band (0.001 J), from dq = (3, 2, -3) it is
+  0.067 J over 10 s at 1e-4 s and 0.033 J at 5e-5 s.
 * Halving the step halves the band (first order) for both, measured over 5 s
   where the trajectories of the two steps have not yet separated.
 """
@@ -94,10 +95,19 @@ def test_symplectic_energy_has_no_secular_drift(free_runs, case):
     assert abs(drift) < 0.05 * band, f"drift {drift:.4g} J over {DURATION:g} s, band {band:.4g} J"
 
 
-def test_euler_without_gravity_has_no_secular_drift(free_runs):
-    drift, band = window_drift(free_runs["euler", "no-gravity", 1e-4, DURATION].energy)
-    assert abs(drift) < 0.05 * band, f"drift {drift:.4g} J, band {band:.4g} J"
-    assert max_deviation(free_runs["euler", "no-gravity", 1e-4, DURATION].energy) <= BOUND["no-gravity"]
+def test_euler_without_gravity_drifts_too_at_a_rate_of_order_h(make_robot):
+    """Without gravity the velocity-form step is still not symplectic (M depends on q): a fast motion drifts."""
+    robot = make_robot(gravity=(0.0, 0.0, 0.0))
+    fast = State(FREE_STATE.q, np.array([3.0, 2.0, -3.0]), FREE_STATE.theta, FREE_STATE.dtheta)
+    coarse, band = window_drift(simulate(robot, 10.0, fast, plant_step=1e-4).energy)
+    fine, _ = window_drift(simulate(robot, 10.0, fast, plant_step=5e-5).energy)
+    assert coarse > 0.3 * band  # 0.067 J against a band of 0.14 J
+    assert 1.7 <= coarse / fine <= 2.3  # of order h
+    symplectic, _ = window_drift(simulate(robot, 10.0, fast, plant_step=1e-4, integrator="symplectic").energy)
+    assert abs(symplectic) < 0.1 * coarse
+    # from the slower state the same step happens to stay within its band
+    drift, band = window_drift(simulate(robot, 10.0, FREE_STATE, plant_step=1e-4).energy)
+    assert abs(drift) < 0.05 * band
 
 
 def test_euler_velocity_form_drifts_at_a_rate_of_order_h_with_gravity(free_runs):
