@@ -9,11 +9,11 @@ fingers locked), with gravity, the plant's own friction model in the monitor:
   in the base frame, swinging about the hanging equilibrium, kinetic energy up
   to 10 J), 0.053 J over 3 s without gravity, 0.163 J over 2 s for the
   floor-mounted arm falling from its ready pose (kinetic energy up to 72 J);
-  halving the step divides each by 2.02, 1.98, 2.07. No drift: the means of
-  the energy over the first and the last second differ by 0.020 J (hanging)
-  and 0.0004 J (no gravity), against a first-second peak-to-peak of 0.112 J
-  and 0.101 J. The upright fall is not tested for drift: its O(h) band widens
-  as the arm speeds up, which window means would mistake for drift.
+  halving the step divides each by 2.02, 1.98, 2.07. Over 3 s a window test
+  cannot see a drift (the means of the first and the last second differ by
+  0.020 J hanging, against a band of 0.112 J); over 12 s hanging, the energy's
+  least-squares slope is 5.7e-3 J/s at 1e-4 s and 2.9e-3 J/s at 5e-5 s: the
+  O(h) drift of the velocity-form step, which is not symplectic with M(q).
 * under control (motor PD of eq. 22, gains of ``motor_pd_gains``), moving
   0.3-0.6 rad per joint in 1.7 s, no contact: max |sigma| = 3.7e-4 W over 3 s
   (the threshold is 2 W); tracking lag up to 0.069 rad, 0.002 rad 1 s after.
@@ -258,7 +258,7 @@ def _free_state(robot: ElasticRobot, q0: np.ndarray) -> State:
 
 
 FREE_CASES = {
-    # case: (gravity, start, duration [s], bound on max |E - E(0)| at h = 1e-4 [J], test drift)
+    # case: (gravity, start, duration [s], bound on max |E - E(0)| at h = 1e-4 [J], unused)
     "hanging": ((0.0, 0.0, 9.81), np.array([0.0, 0.3, 0.0, -0.4, 0.0, 0.5, 0.0]), 3.0, 0.2, True),
     "no-gravity": ((0.0, 0.0, 0.0), np.array([0.0, 0.3, 0.0, -0.4, 0.0, 0.5, 0.0]), 3.0, 0.07, True),
     "upright-fall": ((0.0, 0.0, -9.81), READY, 2.0, 0.2, False),
@@ -295,14 +295,22 @@ def test_panda_free_motion_energy_error_is_first_order(free_runs, case):
     assert 1.7 <= ratio <= 2.3, f"{case}: halving the step divides the error by {ratio:.3f}"
 
 
-@pytest.mark.parametrize("case", [c for c, v in FREE_CASES.items() if v[4]])
-def test_panda_free_motion_energy_has_no_secular_drift(free_runs, case):
-    res = free_runs[case, 1e-4]
-    first, last = res.energy[res.t <= 1.0], res.energy[res.t >= res.t[-1] - 1.0]
-    drift = abs(float(last.mean() - first.mean()))
-    band = float(np.ptp(first))
-    assert band > 0.0
-    assert drift < 0.5 * band, f"{case}: drift {drift:.4g} J, band {band:.4g} J"
+def test_panda_free_motion_energy_drifts_at_the_rate_theory_predicts():
+    # the velocity-form Euler step is not symplectic with M(q): its energy drifts at a rate O(h); the
+    # momentum-form step has no secular drift. Rates: least-squares slope of E(t) over 12 s, hanging
+    # (measured 5.7e-3 J/s at 1e-4 s, 2.9e-3 J/s at 5e-5 s; the symplectic step 2.1e-3 J/s, a band
+    # that averages out: 8e-3 J/s over 6 s)
+    g, q0, _, _, _ = FREE_CASES["hanging"]
+    robot = load_robot("panda", motor_friction=None, joint_damping=0.0, gravity=g)
+    state = _free_state(robot, q0)
+
+    def rate(h: float, integrator: str) -> float:
+        res = simulate(robot, 12.0, state, plant_step=h, integrator=integrator)
+        return float(np.polyfit(res.t, res.energy, 1)[0])
+
+    coarse, fine = rate(1e-4, "euler"), rate(5e-5, "euler")
+    assert coarse > 0.0 and 1.6 <= coarse / fine <= 2.4, (coarse, fine)
+    assert abs(rate(1e-4, "symplectic")) < 0.5 * coarse
 
 
 # ------------------------------------------------ Panda: control and monitor

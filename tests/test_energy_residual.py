@@ -284,3 +284,15 @@ def test_joint_damping_and_link_friction_are_removed_from_the_balance(link_frict
     )
     assert p_int.max() > 0.02  # the robot dissipates inside
     assert np.abs(res.signals["sigma"][50:]).max() < 0.005 * p_int.max()
+
+
+def test_sigma_without_contact_is_a_first_order_discretisation_error():
+    # the report's path for 3 s without contacts: sigma is the plant's O(h) error, nothing else
+    from elasticjoint.contacts import ContactSchedule
+
+    peaks = []
+    for h in (1e-4, 5e-5):
+        s = SCENARIOS["ideal"].with_(duration=3.0, plant_step=h, contacts=ContactSchedule([]), phases=())
+        peaks.append(float(np.abs(run_scenario(s).result.signals["sigma"][10:]).max()))
+    assert peaks[0] < 1e-4  # W (measured 5.2e-5 W)
+    assert 1.9 < peaks[0] / peaks[1] < 2.1, peaks

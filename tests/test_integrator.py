@@ -144,17 +144,22 @@ TAU_M = np.array([1.0, 30.0, 5.0])
 TAU_EXT = np.array([2.0, -5.0, 3.0])
 
 
-def balance_residual(robot, h, duration, tau_ext=None, integrator=SemiImplicitEuler):
-    """max_i |E_i - E_0 - W_i| with W the work of eq. 9 summed per plant step."""
+def balance_residual(robot, h, duration, tau_ext=None, integrator=SemiImplicitEuler, dissipation=True):
+    """max_i |E_i - E_0 - W_i| with W the work of eq. 9 summed per plant step (``dissipation=False``:
+    without the power the plant dissipates)."""
     integ = integrator(robot, h)
     integ.set_state(robot.equilibrium_state(Q0))
-    dv = robot.motor_friction.coefficient
     E0 = robot.total_energy(integ.q, integ.dq, integ.theta, integ.dtheta)
     work, worst = 0.0, 0.0
     for i in range(int(round(duration / h))):
         theta0, q0 = integ.theta.copy(), integ.q.copy()
         integ.step(TAU_M, tau_ext)
-        work += TAU_M @ (integ.theta - theta0) - np.sum(dv * integ.dtheta**2) * h
+        dq, dth = integ.dq, integ.dtheta
+        rel = dth - dq
+        dissipated = (
+            dth @ robot.motor_friction.torque(dth) + rel @ (robot.joint_damping * rel) + dq @ robot.link_friction.torque(dq)
+        )
+        work += TAU_M @ (integ.theta - theta0) - (dissipated * h if dissipation else 0.0)
         if tau_ext is not None:
             work += tau_ext @ (integ.q - q0)
         if i % 10 == 9:
@@ -174,6 +179,27 @@ def test_power_balance_per_plant_step(elbow_viscous, tau_ext):
     assert abs(change) > 50.0
     assert coarse < 0.02  # J, against a change of ~70 J
     assert 1.9 <= coarse / fine <= 2.1  # the residual is integrator error: O(h)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"motor_friction": 0.8, "joint_damping": 2.0, "link_friction": 0.4},
+        {"motor_friction": CoulombViscousFriction(0.5, 0.3, 0.05), "link_friction": CoulombViscousFriction(0.3, 0.2, 0.05)},
+    ],
+    ids=["joint damping and viscous link friction", "coulomb motor and link friction"],
+)
+def test_power_balance_with_internal_dissipation(make_robot, params):
+    # eq. 9 with every dissipation the plant has: D_J (dtheta - dq), link friction, nonlinear motor friction
+    robot = make_robot(**params)
+    coarse, change = balance_residual(robot, 1e-4, 1.0, TAU_EXT)
+    fine, _ = balance_residual(robot, 5e-5, 1.0, TAU_EXT)
+    assert abs(change) > 20.0
+    assert coarse < 0.03
+    assert 1.8 <= coarse / fine <= 2.2  # the residual is integrator error: O(h)
+    # the dissipation is not negligible: leaving it out of the work breaks the balance
+    without, _ = balance_residual(robot, 1e-4, 1.0, TAU_EXT, dissipation=False)
+    assert without > 20.0 * coarse
 
 
 def test_power_balance_symplectic(elbow_viscous):

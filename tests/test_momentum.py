@@ -59,8 +59,11 @@ def measurement(res, k):
 # ------------------------------------------------------------ the filter
 @pytest.mark.parametrize("variant", ["link", "total"])
 def test_constant_force_at_rest_converges_as_a_first_order_filter(variant):
-    """Robot held at rest, a constant external torque from t = 0: r_j(t) = tau_j (1 - exp(-K_j t))
-    within 1 % of |tau_j| at every sample, and within 1 % of tau_j after 5 time constants."""
+    """Robot held at rest, a constant external torque from t = 0: r_j(t) = tau_j (1 - exp(-K_j t)).
+
+    Measured: within 0.31 % of |tau_j| at every sample for the link variant (the trapezoid on
+    tau_J's elastic oscillation, T^2 w^2 A / 12) and 0.0024 % for the total one; within 3e-4 of
+    the filter's value after 5 time constants for both."""
     robot = elbow()
     gains = np.array([30.0, 50.0, 80.0])
     tau_ext = np.array([2.0, -5.0, 1.5])
@@ -69,10 +72,10 @@ def test_constant_force_at_rest_converges_as_a_first_order_filter(variant):
     res = simulate(robot, 0.2, eq, controller=ctrl, external=tau_ext, monitors=[mon])
     r = res.signals["r"]
     predicted = tau_ext * (1.0 - np.exp(-np.outer(res.t, gains)))
-    assert np.max(np.abs(r - predicted) / np.abs(tau_ext)) < 0.01
+    assert np.max(np.abs(r - predicted) / np.abs(tau_ext)) < (0.004 if variant == "link" else 1e-4)
     for j in range(3):
         k = int(round(5.0 / gains[j] / T))
-        assert abs(r[k, j] / tau_ext[j] - (1 - math.exp(-5))) < 1e-3
+        assert abs(r[k, j] / tau_ext[j] - (1 - math.exp(-5))) < 4e-4
         assert abs(r[k, j] - tau_ext[j]) < 0.01 * abs(tau_ext[j])
     assert np.max(np.abs(res.dq)) > 1e-4  # the elastic robot does move a little: r must not rely on rest
 
