@@ -121,7 +121,10 @@ class ElasticRobot:
         joint_stiffness: ``K_J``, diagonal [Nm/rad], read-only (n,).
         joint_damping: ``D_J``, diagonal [Nms/rad], read-only (n,).
         motor_friction: friction model on the motor side, ``tau_F(theta_dot)``.
-        link_friction: friction model on the link side, ``tau_Fq(q_dot)``.
+        link_friction: friction model on the link side, ``tau_Fq(dq)``.
+        torque_limit: the motor torques saturate at ``+-torque_limit`` [Nm] before
+            they reach the plant (read-only (n,), ``inf`` on a joint without
+            limit), or None for no saturation.
         tip_frame: the name of the default tool-tip frame.
         locked_joints: joints of the URDF fixed at a position (name -> position).
         urdf_path: the file the model was read from, if any.
@@ -144,6 +147,7 @@ class ElasticRobot:
         urdf_path: Path | None = None,
         package_dirs: Sequence[str] = (),
         sidecar_path: Path | None = None,
+        torque_limit: ArrayLike | str | None = None,
     ) -> None:
         _check_joint_types(model, urdf_path)
         n = model.nv
@@ -166,6 +170,7 @@ class ElasticRobot:
         self.package_dirs = tuple(str(p) for p in package_dirs)
         self.sidecar_path = None if sidecar_path is None else Path(sidecar_path)
         self._inv_stiffness = _readonly(1.0 / self.joint_stiffness)
+        self.torque_limit = _torque_limit(torque_limit, model, self.joint_names)
 
     # ------------------------------------------------------------------ build
     @classmethod
@@ -185,6 +190,7 @@ class ElasticRobot:
         name: str | None = None,
         sidecar: str | Path | Any = None,
         continuous_joints: str = "error",
+        torque_limit: ArrayLike | str | None = _UNSET,
     ) -> ElasticRobot:
         """Build an elastic-joint robot from a URDF file.
 
@@ -230,6 +236,9 @@ class ElasticRobot:
                 it is read as a revolute joint with unbounded angle (one
                 coordinate, the angle itself), which is what the elastic model
                 needs (e.g. the Kinova Jaco of example-robot-data).
+            torque_limit: motor torque saturation [Nm]: None (none), ``"urdf"``
+                (the URDF's ``<limit effort>``), a number or one per joint.
+                Default: the sidecar's per-joint ``torque_limit``, else none.
 
         Raises:
             ModelError: the file does not exist, is not a valid URDF, has a
@@ -303,6 +312,10 @@ class ElasticRobot:
                 motor_friction = _sidecar_friction(arrays)
             if tip_frame is None:
                 tip_frame = side.tip_frame
+            if torque_limit is _UNSET:
+                torque_limit = arrays["torque_limit"]
+        if torque_limit is _UNSET:
+            torque_limit = None
         if joint_damping is _UNSET:
             joint_damping = 0.0
         if motor_friction is _UNSET:
@@ -320,13 +333,15 @@ class ElasticRobot:
             urdf_path=path,
             package_dirs=tuple(str(p) for p in package_dirs),
             sidecar_path=side.path if side is not None else None,
+            torque_limit=torque_limit,
         )
 
     def with_parameters(self, **changes: Any) -> ElasticRobot:
-        """A copy with some motor-layer parameters changed (same Pinocchio model).
+        """A copy with some motor-layer parameters changed, sharing this robot's Pinocchio model
+        (so that variants of one robot step together in a batch).
 
         Keys: ``motor_inertia``, ``joint_stiffness``, ``joint_damping``,
-        ``motor_friction``, ``link_friction``, ``tip_frame``, ``name``.
+        ``motor_friction``, ``link_friction``, ``torque_limit``, ``tip_frame``, ``name``.
         """
         allowed = {
             "motor_inertia",
@@ -334,6 +349,7 @@ class ElasticRobot:
             "joint_damping",
             "motor_friction",
             "link_friction",
+            "torque_limit",
             "tip_frame",
             "name",
         }
@@ -346,12 +362,13 @@ class ElasticRobot:
             "joint_damping": self.joint_damping,
             "motor_friction": self.motor_friction,
             "link_friction": self.link_friction,
+            "torque_limit": self.torque_limit,
             "tip_frame": self.tip_frame,
             "name": self.name,
         }
         kwargs.update(changes)
         return ElasticRobot(
-            self.model.copy(),
+            self.model,
             locked_joints=self.locked_joints,
             urdf_path=self.urdf_path,
             package_dirs=self.package_dirs,
@@ -544,6 +561,32 @@ def _offset(offset: ArrayLike) -> np.ndarray:
     if o.shape != (3,) or not np.all(np.isfinite(o)):
         raise ParameterError("offset", offset, "must be 3 finite numbers [m] in the frame's axes")
     return o
+
+
+def _torque_limit(value: ArrayLike | str | None, model: pin.Model, joints: Sequence[str]) -> np.ndarray | None:
+    """The motor torque limits [Nm] (n,), read-only, or None: from a number, one per joint, or ``"urdf"``."""
+    if value is None:
+        return None
+    n = model.nv
+    if isinstance(value, str):
+        if value != "urdf":
+            raise ParameterError("torque_limit", value, "must be None, 'urdf', a number or one per joint [Nm]")
+        limits = np.array(model.effortLimit, dtype=float)
+        bad = [j for j, x in zip(joints, limits, strict=True) if not (np.isfinite(x) and x > 0.0)]
+        if bad:
+            raise ParameterError(
+                "torque_limit", "urdf", f"the URDF gives no positive effort limit for joint(s) {', '.join(map(repr, bad))}"
+            )
+    else:
+        try:
+            limits = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+        except (TypeError, ValueError) as exc:
+            raise ParameterError("torque_limit", value, f"must be a number or {n} numbers > 0 [Nm]") from exc
+        if np.any(np.isnan(limits)) or np.any(limits <= 0.0):
+            raise ParameterError("torque_limit", value, "must be > 0 [Nm] on every joint (inf: no limit)")
+    if np.all(np.isinf(limits)):
+        return None
+    return _readonly(limits)
 
 
 def _friction(value: FrictionModel | float | None, n: int, name: str) -> FrictionModel:

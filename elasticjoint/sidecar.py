@@ -91,6 +91,7 @@ _SPEC: dict[str, tuple[bool, bool, float]] = {
     "viscous": (False, False, 0.0),
     "coulomb": (False, False, 0.0),
     "coulomb_velocity": (False, True, DEFAULT_COULOMB_VELOCITY),
+    "torque_limit": (False, True, math.inf),
 }
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(_SPEC)
@@ -137,6 +138,8 @@ class JointElasticParameters:
         coulomb: motor-side Coulomb friction [Nm], >= 0.
         coulomb_velocity: smoothing velocity of the Coulomb term (e.g.
             ``coulomb * tanh(dtheta / coulomb_velocity)``) [rad/s], > 0.
+        torque_limit: the motor torque saturates at ``+-torque_limit`` [Nm], > 0
+            (default: none, infinite).
     """
 
     motor_inertia: float
@@ -145,10 +148,13 @@ class JointElasticParameters:
     viscous: float = 0.0
     coulomb: float = 0.0
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY
+    torque_limit: float = math.inf
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "torque_limit" and value == math.inf:
+                continue  # the default: no limit (a file gives a finite number)
             object.__setattr__(self, f.name, _check_parameter(f.name, f.name, value, None))
 
 
@@ -225,7 +231,8 @@ class Sidecar:
 
         Returns:
             keys motor_inertia, stiffness, damping, viscous, coulomb,
-            coulomb_velocity; each an array of shape (len(joint_names),).
+            coulomb_velocity, torque_limit (inf: none); each an array of shape
+            (len(joint_names),).
 
         Raises:
             ParameterError: ``joint_names`` has a duplicate.

@@ -431,6 +431,13 @@ def _simulate_lockstep(
     tau_J_log = np.empty((*shape, n))
     tau_ext_log = np.zeros((*shape, n))
     tau_prev = np.zeros(n) if V == 1 else np.zeros((V, n))
+    # motor torque saturation (ElasticRobot.torque_limit): applied before the plant, seen by the monitors
+    limits = [r.torque_limit for r in robots]
+    limit = None
+    if any(lim is not None for lim in limits):
+        stacked = np.stack([np.full(n, np.inf) if lim is None else lim for lim in limits])
+        limit = stacked[0] if V == 1 else stacked
+        saturated_log = np.zeros((*shape, n), dtype=np.int8)  # 1 where a joint's torque was clipped
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -449,6 +456,10 @@ def _simulate_lockstep(
             else:
                 meas = measure(t_k, q, dq, theta, dtheta, tau_J)
             command = command_at(t_k, meas)
+            if limit is not None:
+                clipped = np.clip(command, -limit, limit)
+                saturated_log[k] = clipped != command
+                command = clipped
             monitors.update(k, t_k, meas, tau_prev)
             if contacts.any:
                 ext = contacts.at_sample(t_k, q, dq)
@@ -493,18 +504,25 @@ def _simulate_lockstep(
         bar.close()
     t = np.arange(N) * tc
     t.setflags(write=False)
-    return [
-        SimulationResult(
-            t=t,
-            energy=res.pop("energy"),
-            robot_name=robots[v].name,
-            joint_names=robots[v].joint_names,
-            plant_step=h,
-            control_period=tc,
-            wall_time=wall / V,
-            signals=monitors.signals(v),
-            metadata=dict(specs[v].metadata or {}),
-            **{name: res[name] for name in STATE_COLUMNS},
+    out = []
+    for v, res in enumerate(results):
+        columns: dict[str, np.ndarray] = {}
+        if limit is not None and limits[v] is not None:
+            # which joints the saturation clipped at each sample (saturated_1..n): the log says where it acted
+            columns["saturated"] = np.ascontiguousarray(saturated_log if V == 1 else saturated_log[:, v])
+        out.append(
+            SimulationResult(
+                t=t,
+                energy=res.pop("energy"),
+                robot_name=robots[v].name,
+                joint_names=robots[v].joint_names,
+                plant_step=h,
+                control_period=tc,
+                wall_time=wall / V,
+                signals=monitors.signals(v),
+                columns=columns,
+                metadata=dict(specs[v].metadata or {}),
+                **{name: res[name] for name in STATE_COLUMNS},
+            )
         )
-        for v, res in enumerate(results)
-    ]
+    return out

@@ -16,6 +16,8 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 from ..errors import ParameterError
 from ..monitors import Event
 from ..result import SimulationResult
@@ -228,4 +230,22 @@ class ScenarioRun:
             "phases": {k: v.to_dict() for k, v in self.phases.items()},
             "contacts": [c.to_dict() for c in self.contacts],
             **({"momentum": self.momentum.to_dict()} if self.momentum is not None else {}),
+            **({"torque_saturation": self.torque_saturation()} if "saturated" in self.result.columns else {}),
+        }
+
+    def torque_saturation(self) -> dict[str, Any]:
+        """Where the motor torque limits acted: time at the limit [s] and the joints clipped.
+
+        Only for a plant with torque limits (the log's ``saturated`` column).
+        """
+        res = self.result
+        per_joint = np.asarray(res.columns["saturated"]) > 0  # (N, n)
+        sat = per_joint.any(axis=1)
+        dt = float(res.t[1] - res.t[0]) if res.t.size > 1 else 0.0
+        joints = [name for j, name in enumerate(res.joint_names) if per_joint[:, j].any()]
+        return {
+            "acted": bool(sat.any()),
+            "time": float(np.count_nonzero(sat) * dt),
+            "first": float(res.t[np.argmax(sat)]) if sat.any() else None,
+            "joints": joints,
         }

@@ -98,7 +98,9 @@ def _base_robot(s: Scenario, robot: ElasticRobot | None, loaded: dict[str, Elast
 
 
 def _plant(base: ElasticRobot, s: Scenario) -> ElasticRobot:
-    """The robot with the scenario's motor friction, sharing the base's Pinocchio model."""
+    """The robot with the scenario's motor friction and torque limits, sharing the base's Pinocchio model."""
+    if s.torque_limit != "robot":
+        base = base.with_parameters(torque_limit=s.torque_limit)
     f = s.plant_friction
     if isinstance(f, str):
         if f != "robot":
@@ -114,21 +116,8 @@ def _plant(base: ElasticRobot, s: Scenario) -> ElasticRobot:
         model = ViscousFriction(float(f))
     else:
         model = f
-    # one model for every plant made from the same robot: the runs can share a batch
-    return ElasticRobot(
-        base.model,
-        motor_inertia=base.motor_inertia,
-        joint_stiffness=base.joint_stiffness,
-        joint_damping=base.joint_damping,
-        motor_friction=model,
-        link_friction=base.link_friction,
-        tip_frame=base.tip_frame,
-        name=base.name,
-        locked_joints=base.locked_joints,
-        urdf_path=base.urdf_path,
-        package_dirs=base.package_dirs,
-        sidecar_path=base.sidecar_path,
-    )
+    # with_parameters shares the base's model: the plants made from one robot can share a batch
+    return base.with_parameters(motor_friction=model)
 
 
 def _plant_friction(s: Scenario, plant: ElasticRobot) -> Any:

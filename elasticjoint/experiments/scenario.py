@@ -194,6 +194,9 @@ class Scenario:
         integrator: ``"euler"``, ``"symplectic"`` or ``"verlet"`` (see
             :func:`~elasticjoint.simulation.simulate`).
         metadata: more entries for the log's metadata.
+        torque_limit: the plant's motor torque saturation: ``"robot"`` (the
+            robot's own, default), None (none), ``"urdf"`` (the URDF's effort
+            limits) or a number [Nm] or one per joint.
     """
 
     name: str
@@ -215,6 +218,7 @@ class Scenario:
     initial_state: State | None = None
     integrator: str = "euler"
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    torque_limit: Any = "robot"
 
     def with_(self, **changes: Any) -> Scenario:
         """A copy with some fields changed."""
@@ -241,6 +245,7 @@ class Scenario:
             "robot": self.robot_name,
             "trajectory": "report" if self.trajectory is None else dict(info or {"kind": type(self.trajectory).__name__}),
             "integrator": self.integrator,
+            "torque_limit": self.torque_limit if isinstance(self.torque_limit, (str, type(None))) else _plain(self.torque_limit),
         }
 
 
