@@ -23,7 +23,7 @@ from .friction import CoulombViscousFriction, FrictionModel, NoFriction, Viscous
 from .integrator import SemiImplicitEuler, StormerVerlet, SymplecticEuler
 from .monitors import EnergyResidual, MomentumResidual
 from .robot import ElasticRobot, PowerTerms, State, load_robot
-from .sensors import IDEAL_SENSORS, Measurement, SensorModel
+from .sensors import IDEAL_SENSORS, Measurement, OriginalModelNoise, SensorModel
 from .simulation import Monitor, RunSpec, SimulationResult, simulate, simulate_runs
 
 __version__ = "0.1.0"
@@ -50,6 +50,7 @@ __all__ = [
     "StormerVerlet",
     "Measurement",
     "SensorModel",
+    "OriginalModelNoise",
     "IDEAL_SENSORS",
     "Monitor",
     "SimulationResult",

@@ -174,6 +174,7 @@ class SemiImplicitEuler:
         self._width = w.Z.shape[1]
         self._inv_b_v = np.stack([1.0 / r.motor_inertia for r in robots])
         self._inv_b = self._inv_b_v[0]
+        self._elastic_scale = np.ones(V)
         maps = [self._linear_maps(r, mv, lv) for r, mv, lv in zip(robots, self._motor_viscous_v, self._link_viscous_v, strict=True)]
         self._stiffness_maps = np.stack([m[0] for m in maps])  # (V, n, 2n)
         self._L_v = np.stack([m[1] for m in maps])  # (V, n, 4n)
@@ -206,12 +207,48 @@ class SemiImplicitEuler:
         self._tau_in = np.zeros(n)
         self._tau_in_v = np.zeros((V, n))
 
+    def set_elastic_scale(self, scale: float | np.ndarray) -> None:
+        """Scale each variant's elastic torque, ``K_J (theta - q) s``, from now on (1: the plant as it is).
+
+        A disturbance inside the plant, as the report's own model injected its
+        torque-sensor noise (:class:`~elasticjoint.sensors.OriginalModelNoise`):
+        the scaled torque drives both the link and the motor. The step matrices
+        are rebuilt; a scale held over many steps costs nothing per step.
+        """
+        s = np.broadcast_to(np.asarray(scale, dtype=float), (self.V,))
+        if not np.all(np.isfinite(s)):
+            raise ParameterError("scale", scale, "must be finite")
+        if np.array_equal(s, self._elastic_scale):
+            return
+        self._elastic_scale = s.copy()
+        maps = [
+            self._linear_maps(r, mv, lv, float(sv))
+            for r, mv, lv, sv in zip(self.robots, self._motor_viscous_v, self._link_viscous_v, s, strict=True)
+        ]
+        self._stiffness_maps[...] = np.stack([m[0] for m in maps])
+        self._L_v[...] = np.stack([m[1] for m in maps])
+        self._stiffness_map[...] = maps[0][0]
+        self._L[...] = maps[0][1]
+        matrices = [self._step_matrices(self._L_v[v], self._A_v[v]) for v in range(self.V)]
+        for v, (P, drift) in enumerate(matrices):
+            self._P_v[v][...] = P
+            if drift is not None:
+                self._P_drift_v[v][...] = drift
+        self._shared = self._shared and bool(np.all(s == s[0]))
+        self._PT[...] = self._P.T
+        if not self._shared:
+            self._Pb = np.stack(self._P_v)
+        if self._P_drift is not None:
+            self._P_driftT[...] = self._P_drift.T
+            if not self._shared:
+                self._P_drift_b = np.stack(self._P_drift_v)
+
     def _linear_maps(
-        self, robot: ElasticRobot, motor_viscous: np.ndarray, link_viscous: np.ndarray
+        self, robot: ElasticRobot, motor_viscous: np.ndarray, link_viscous: np.ndarray, scale: float = 1.0
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(``tau_J`` map (n, 2n), link torque map ``L`` (n, 4n), motor acceleration ``A`` (n, width))."""
         n, w = self.n, self._work[0]
-        K = robot.joint_stiffness
+        K = robot.joint_stiffness * scale
         # tau_J = K (theta - q) as one product with the position half of the buffer
         stiffness_map = np.hstack([-np.diag(K), np.diag(K)])
         damping = robot.joint_damping

@@ -9,6 +9,7 @@ seeded generator so that a run is repeatable.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -17,7 +18,15 @@ import numpy as np
 
 from .errors import ParameterError
 
-__all__ = ["Measurement", "SensorModel", "SensorReader", "IDEAL_SENSORS", "VELOCITY_SOURCES", "CHANNELS"]
+__all__ = [
+    "Measurement",
+    "SensorModel",
+    "OriginalModelNoise",
+    "SensorReader",
+    "IDEAL_SENSORS",
+    "VELOCITY_SOURCES",
+    "CHANNELS",
+]
 
 #: How the velocities reach the controller and the monitors.
 VELOCITY_SOURCES = ("measured", "finite-difference")
@@ -93,6 +102,59 @@ class SensorModel:
         return SensorReader(self)
 
 
+@dataclass(frozen=True)
+class OriginalModelNoise:
+    """The noise of the report's own Simulink model, as it injected it (PARAMETERS.md).
+
+    Not what a physical sensor does: one standard normal number ``n``, shared
+    by all joints and held for ``hold`` seconds (a random-number block with
+    that sample time), enters the plant itself.
+
+    * ``torque`` (5.2.2): the elastic torque of the plant is
+      ``K_J (theta - q) (1 + torque n)``; it drives the link and the motor
+      dynamics, and the torque sensors read it.
+    * ``encoder`` (5.2.1): the encoders read ``q (1 + encoder n)`` and
+      ``theta (1 + encoder n)``, and the plant's elastic torque is computed from
+      those readings, ``K_J (theta - q)(1 + encoder n)``.
+    * No noise on the velocities.
+
+    The injected power is ``(dq - dtheta)^T delta_tau``, tiny since ``dq`` and
+    ``dtheta`` nearly agree. The numbers come from ``numpy.random.default_rng(seed)``
+    (not Simulink's generator: the same statistics, other draws).
+
+    Args:
+        torque: gamma of the elastic-torque noise.
+        encoder: gamma of the encoder noise.
+        hold: how long one draw is held [s] (report: 0.1), a whole number of
+            control periods (checked by the simulation).
+        seed: seed of the generator.
+    """
+
+    torque: float = 0.0
+    encoder: float = 0.0
+    hold: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("torque", "encoder"):
+            object.__setattr__(self, name, _ratio(name, getattr(self, name)))
+        h = float(self.hold)
+        if not np.isfinite(h) or h <= 0.0:
+            raise ParameterError("hold", self.hold, "must be a positive number of seconds")
+        object.__setattr__(self, "hold", h)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ParameterError("seed", self.seed, "must be an integer >= 0")
+
+    @property
+    def is_ideal(self) -> bool:
+        """No noise: the measurement is the true state."""
+        return self.torque == 0.0 and self.encoder == 0.0
+
+    def reader(self) -> SensorReader:
+        """A fresh, stateful reader."""
+        return SensorReader(self)
+
+
 #: The order a reader draws its channels in, each sample (velocities only when measured).
 CHANNELS = ("q", "theta", "tau_J", "dq", "dtheta")
 
@@ -115,17 +177,24 @@ class SensorReader:
     batch gets the same numbers as the same model in a run of its own.
     """
 
-    def __init__(self, model: SensorModel | Sequence[SensorModel]) -> None:
-        models = [model] if isinstance(model, SensorModel) else list(model)
+    def __init__(self, model: SensorModel | OriginalModelNoise | Sequence[SensorModel | OriginalModelNoise]) -> None:
+        models = [model] if isinstance(model, (SensorModel, OriginalModelNoise)) else list(model)
         for i, m in enumerate(models):
-            if not isinstance(m, SensorModel):
-                raise ParameterError("sensors", f"item {i}: {m!r}", "must be a SensorModel")
+            if not isinstance(m, (SensorModel, OriginalModelNoise)):
+                raise ParameterError("sensors", f"item {i}: {m!r}", "must be a SensorModel or OriginalModelNoise")
         self.models = tuple(models)
         self.model = models[0]
         self.V = V = len(models)
-        fd = np.array([m.velocity == "finite-difference" for m in models])
+        # the original model's noise: rows, their generators, gammas (encoder, plant torque factor)
+        self._original = np.array([v for v, m in enumerate(models) if isinstance(m, OriginalModelNoise)], dtype=int)
+        fd = np.array([isinstance(m, SensorModel) and m.velocity == "finite-difference" for m in models])
         gamma = np.array(
-            [[m.link_encoder, m.motor_encoder, m.torque, m.link_velocity, m.motor_velocity] for m in models]
+            [
+                [m.link_encoder, m.motor_encoder, m.torque, m.link_velocity, m.motor_velocity]
+                if isinstance(m, SensorModel)
+                else [0.0] * 5
+                for m in models
+            ]
         )
         gamma[fd, 3:] = 0.0  # finite differences draw no velocity noise
         self._gamma = gamma  # (V, 5)
@@ -153,6 +222,37 @@ class SensorReader:
         self._noise: np.ndarray | None = None
         self._chunk_pos = _NOISE_CHUNK
         self._previous: tuple[float, np.ndarray, np.ndarray] | None = None
+        self._held_rngs = [np.random.default_rng(self.models[int(v)].seed) for v in self._original]
+        self._held_index = np.full(self._original.size, -1)
+        self._held = np.zeros(self._original.size)  # the number n each original-noise row holds
+
+    @property
+    def injects_into_plant(self) -> bool:
+        """Some variant's noise enters the plant (:class:`OriginalModelNoise`): see :meth:`plant_scale`."""
+        return self._original.size > 0
+
+    def _hold(self, t: float) -> None:
+        """Draw a new shared number for each original-noise row whose hold interval changed at ``t``."""
+        for i, v in enumerate(self._original):
+            m = self.models[int(v)]
+            index = int(math.floor(t / m.hold + 1e-9))
+            if index != self._held_index[i]:
+                if index < self._held_index[i]:
+                    raise ParameterError("t", t, "goes back in time: the held noise is drawn in time order")
+                for _ in range(index - self._held_index[i]):  # one draw per interval, skipped ones too
+                    self._held[i] = self._held_rngs[i].standard_normal()
+                self._held_index[i] = index
+
+    def plant_scale(self, t: float) -> np.ndarray:
+        """The factor on each variant's elastic torque over the period from ``t`` (V,): 1 where the
+        noise is only in the readings; ``(1 + torque n)(1 + encoder n)`` for :class:`OriginalModelNoise`."""
+        self._hold(t)
+        scale = np.ones(self.V)
+        for i, v in enumerate(self._original):
+            m = self.models[int(v)]
+            n = self._held[i]
+            scale[v] = (1.0 + m.torque * n) * (1.0 + m.encoder * n)
+        return scale
 
     def _refill(self, n: int) -> None:
         if self._noise is None or self._noise.shape[-1] != n:
@@ -193,6 +293,14 @@ class SensorReader:
                 m[rows] = xr + xr * gamma * nz
                 out.append(m)
         q_m, th_m, tau_m, dq_m, dth_m = out
+        if self._original.size:  # encoders read q (1 + gamma n), theta (1 + gamma n), n shared and held
+            self._hold(t)
+            for i, v in enumerate(self._original):
+                gamma = self.models[int(v)].encoder
+                if gamma != 0.0:
+                    factor = 1.0 + gamma * self._held[i]
+                    q_m[v] = q_m[v] * factor
+                    th_m[v] = th_m[v] * factor
         if self._fd is not None:
             fd = self._fd
             if self._previous is None:

@@ -27,7 +27,7 @@ from .errors import ParameterError, SimulationError
 from .integrator import make_integrator
 from .result import STATE_COLUMNS, SimulationResult
 from .robot import ElasticRobot, State
-from .sensors import IDEAL_SENSORS, Measurement, SensorModel, SensorReader
+from .sensors import IDEAL_SENSORS, Measurement, OriginalModelNoise, SensorModel, SensorReader
 
 __all__ = [
     "simulate",
@@ -121,7 +121,7 @@ class RunSpec:
     controller: Any = None
     tau_m: Any = None
     external: Any = None
-    sensors: SensorModel | None = None
+    sensors: SensorModel | OriginalModelNoise | None = None
     monitors: Sequence[Any] = ()
     plant_step: float = 1e-4
     control_period: float = 1e-3
@@ -158,7 +158,8 @@ def simulate(
             callable ``(t, q) -> tau_ext`` evaluated at every plant step (called
             ``(t, q, dq)`` if it has the attribute ``uses_velocity = True``), or an
             object with ``bind(robot)`` returning such a callable (a contact schedule).
-        sensors: the measurement model the controller and monitors see (default: ideal).
+        sensors: the measurement model the controller and monitors see (default: ideal); an
+            :class:`~elasticjoint.sensors.OriginalModelNoise` also puts its noise into the plant.
         monitors: objects with ``name`` and ``update(t, measurement, tau_m)``;
             their outputs are logged under their names.
         plant_step: integrator step [s] (default 1e-4).
@@ -258,7 +259,7 @@ def simulate_batch(
     is_robot = lambda x: isinstance(x, ElasticRobot)  # noqa: E731
     is_state = lambda x: x is None or isinstance(x, State)  # noqa: E731
     is_callable = lambda x: x is None or callable(x) or hasattr(x, "bind")  # noqa: E731
-    is_sensor = lambda x: x is None or isinstance(x, SensorModel)  # noqa: E731
+    is_sensor = lambda x: x is None or isinstance(x, (SensorModel, OriginalModelNoise))  # noqa: E731
     is_torque = lambda x: x is None or _is_numbers(x)  # noqa: E731
     is_external = lambda x: is_callable(x) or _is_numbers(x)  # noqa: E731
     is_meta = lambda x: x is None or isinstance(x, Mapping)  # noqa: E731
@@ -446,10 +447,19 @@ def _simulate_lockstep(
     q, dq, theta, dtheta, buffer = integ.q, integ.dq, integ.theta, integ.dtheta, integ.buffer
     advance, joint_torque, measure, command_at = integ.advance, integ.joint_torque, reader.measure, control.command
     ideal = reader.ideal
+    # noise inside the plant (OriginalModelNoise): the elastic torque's factor, held over whole periods
+    plant_scale = reader.plant_scale if reader.injects_into_plant else None
+    if plant_scale is not None:
+        for s in specs:
+            hold = getattr(s.sensors, "hold", None)
+            if hold is not None and abs(hold / tc - round(hold / tc)) > 1e-9 * max(1.0, hold / tc):
+                raise ParameterError("sensors.hold", hold, f"must be a whole number of control periods ({tc!r} s)")
     start = _time.perf_counter()
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(N):
             t_k = k * tc
+            if plant_scale is not None:
+                integ.set_elastic_scale(plant_scale(t_k))
             tau_J = joint_torque()
             if ideal:
                 meas = Measurement(t_k, q.copy(), dq.copy(), theta.copy(), dtheta.copy(), tau_J.copy())

@@ -20,7 +20,15 @@ from .columns import add_log_columns, add_momentum_columns
 from .evaluation import quiet_mask, quiet_sigma, summarize_contacts, summarize_phases, summarize_signal
 from .gains import motor_pd_gains
 from .momentum_evaluation import momentum_quiet_mask, summarize_momentum
-from .presets import CASE_GROUPS, ENCODER_VARIANT, REPORT_SIGN_VARIANT, SCENARIOS, expand_cases
+from .presets import (
+    CASE_GROUPS,
+    ENCODER_VARIANT,
+    ORIGINAL_START,
+    PHYSICAL_SIGN_VARIANT,
+    REPORT_SIGN_VARIANT,
+    SCENARIOS,
+    expand_cases,
+)
 from .result import ContactSummary, MomentumSummary, PhaseSummary, ScenarioRun
 from .run import (
     PreparedRun,
@@ -45,6 +53,8 @@ __all__ = [
     "CASE_GROUPS",
     "REPORT_SIGN_VARIANT",
     "ENCODER_VARIANT",
+    "PHYSICAL_SIGN_VARIANT",
+    "ORIGINAL_START",
     "expand_cases",
     "motor_pd_gains",
     "PreparedRun",

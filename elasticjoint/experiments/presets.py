@@ -4,11 +4,22 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+import numpy as np
+
 from ..errors import ParameterError
-from ..sensors import SensorModel
+from ..robot import State
+from ..sensors import OriginalModelNoise, SensorModel
 from .scenario import MonitorSettings, Scenario
 
-__all__ = ["SCENARIOS", "CASE_GROUPS", "REPORT_SIGN_VARIANT", "ENCODER_VARIANT", "expand_cases"]
+__all__ = [
+    "SCENARIOS",
+    "CASE_GROUPS",
+    "REPORT_SIGN_VARIANT",
+    "ENCODER_VARIANT",
+    "PHYSICAL_SIGN_VARIANT",
+    "ORIGINAL_START",
+    "expand_cases",
+]
 
 _REAL = 0.8  # D_v of section 5.2 [Nms/rad]
 
@@ -16,6 +27,18 @@ _REAL = 0.8  # D_v of section 5.2 [Nms/rad]
 REPORT_SIGN_VARIANT = ("sigma_report", (("friction_sign", "report"),))
 #: The residual with the elastic energy from the encoders (as in the report's model).
 ENCODER_VARIANT = ("sigma_encoders", (("elastic_energy", "encoders"),))
+#: The residual with the physical friction sign, beside a case that follows the report's model.
+PHYSICAL_SIGN_VARIANT = ("sigma_physical", (("friction_sign", "physical"),))
+
+#: The start of the report's own model (PARAMETERS.md): q = theta = (1.6, -0.75, 2), link velocities
+#: zero, every motor velocity 0.01 rad/s; not the path's start, so the run begins with a transient.
+#: ``SCENARIOS["torque-noise-original"].with_(initial_state=ORIGINAL_START)`` starts as it did.
+ORIGINAL_START = State(
+    q=np.array([1.6, -0.75, 2.0]),
+    dq=np.zeros(3),
+    theta=np.array([1.6, -0.75, 2.0]),
+    dtheta=np.full(3, 0.01),
+)
 
 #: The report's cases (section 5), by name.
 SCENARIOS: dict[str, Scenario] = {
@@ -47,6 +70,26 @@ SCENARIOS: dict[str, Scenario] = {
             plant_friction=_REAL,
             monitor=MonitorSettings(friction=None),
         ),
+        Scenario(
+            "encoder-noise-original",
+            "Encoder noise as the report's model injects it (gamma = 0.001, into the plant too)",
+            "5.2.1",
+            (7, 8),
+            plant_friction=_REAL,
+            sensors=OriginalModelNoise(encoder=1e-3, seed=0),
+            monitor=MonitorSettings(friction_sign="report", variants=(PHYSICAL_SIGN_VARIANT,)),
+            torque_limit="urdf",
+        ),
+        Scenario(
+            "torque-noise-original",
+            "Torque noise as the report's model injects it (gamma = 0.01, in the plant)",
+            "5.2.2",
+            (9, 10),
+            plant_friction=_REAL,
+            sensors=OriginalModelNoise(torque=1e-2, seed=0),
+            monitor=MonitorSettings(friction_sign="report", variants=(PHYSICAL_SIGN_VARIANT,)),
+            torque_limit="urdf",
+        ),
         *(
             Scenario(
                 f"friction-sweep-{dv:g}",
@@ -64,6 +107,7 @@ SCENARIOS: dict[str, Scenario] = {
 #: Names that stand for several cases.
 CASE_GROUPS: dict[str, tuple[str, ...]] = {
     "friction-sweep": tuple(n for n in SCENARIOS if n.startswith("friction-sweep-")),
+    "original-noise": ("encoder-noise-original", "torque-noise-original"),
     "all": tuple(SCENARIOS),
 }
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..sensors import OriginalModelNoise
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -25,6 +26,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "FIGURE_FILES",
+    "ORIGINAL_FIGURES",
     "plot_overview",
     "plot_tool_tip",
     "plot_elastic_torque",
@@ -172,6 +174,14 @@ def measurements(run: ScenarioRun) -> dict[str, np.ndarray]:
     return {k: np.array([getattr(m, k) for m in rows]) for k in ("q", "dq", "theta", "dtheta", "tau_J")}
 
 
+def _stiffness(run: ScenarioRun) -> np.ndarray:
+    """The plant's joint stiffness K_J [Nm/rad] (n,)."""
+    from ..robot import ElasticRobot, load_robot
+
+    robot = run.scenario.robot
+    return (robot if isinstance(robot, ElasticRobot) else load_robot(robot)).joint_stiffness
+
+
 def _measured_tip(run: ScenarioRun) -> tuple[np.ndarray, np.ndarray]:
     from ..robot import load_robot
 
@@ -232,14 +242,21 @@ def plot_elastic_torque(run: ScenarioRun, number: int | None = None) -> Figure:
     ax_j, ax_s = axes[:, 0]
     res = run.result
     gamma = run.scenario.sensors.torque
-    shown = measurements(run)["tau_J"] if gamma > 0 else res.tau_J
+    in_plant = isinstance(run.scenario.sensors, OriginalModelNoise)
+    if in_plant:  # the noise is in the plant's torque itself: draw it against K_J (theta - q)
+        shown = res.tau_J
+        reference, ref_label = np.asarray(res.theta - res.q) * _stiffness(run), "K_J (θ - q), no noise"
+    else:
+        shown = measurements(run)["tau_J"] if gamma > 0 else res.tau_J
+        reference, ref_label = res.tau_J, "true τ_J"
     for j, name in enumerate(res.joint_names):
         ax_j.plot(res.t, shown[:, j], lw=0.8, label=f"τ_J,{j + 1} ({name})")
     if gamma > 0:
         for j in range(res.n):
-            ax_j.plot(res.t, res.tau_J[:, j], color="k", lw=0.5, label="true τ_J" if j == 0 else None)
+            ax_j.plot(res.t, reference[:, j], color="k", lw=0.5, label=ref_label if j == 0 else None)
     ax_j.set_ylabel("τ_J [Nm]")
-    _legend(ax_j, title=f"torque sensors,\nγ = {gamma:g}" if gamma > 0 else None)
+    where = "in the plant (report's model)" if in_plant else "torque sensors"
+    _legend(ax_j, title=f"{where},\nγ = {gamma:g}" if gamma > 0 else None)
     _phases(ax_j, run)
     _sigma(ax_s, run)
     _phases(ax_s, run, letters=False)
@@ -335,6 +352,15 @@ _SINGLE = (  # number, file stem, plot function, case
     (16, "fig16_friction_10", plot_overview, _SWEEP[3]),
 )
 
+#: The same figures for the cases that follow the report's own noise model, beside the report's:
+#: (number, file stem, plot function, case).
+_ORIGINAL = (
+    (7, "fig07_encoder_noise_original", plot_overview, "encoder-noise-original"),
+    (8, "fig08_encoder_noise_original_tool_tip", plot_tool_tip, "encoder-noise-original"),
+    (9, "fig09_torque_noise_original", plot_overview, "torque-noise-original"),
+    (10, "fig10_torque_noise_original_elastic_torque", plot_elastic_torque, "torque-noise-original"),
+)
+
 #: The report's figures: number -> (file stem, cases needed, runs_by_name -> Figure).
 FIGURES: dict[int, tuple[str, tuple[str, ...], Callable[[Mapping[str, ScenarioRun]], Figure]]] = {
     **{n: (stem, (case,), _one(plot, case, n)) for n, stem, plot, case in _SINGLE},
@@ -343,8 +369,16 @@ FIGURES: dict[int, tuple[str, tuple[str, ...], Callable[[Mapping[str, ScenarioRu
 }
 
 
+#: Per figure number, the same figure for the cases of the report's own noise model.
+ORIGINAL_FIGURES: dict[int, tuple[str, tuple[str, ...], Callable[[Mapping[str, ScenarioRun]], Figure]]] = {
+    n: (stem, (case,), _one(plot, case, n)) for n, stem, plot, case in _ORIGINAL
+}
+
 #: The files :func:`write_figures` and ``reproduce`` write, in figure order (the momentum figure last).
-FIGURE_FILES: tuple[str, ...] = (*(FIGURES[n][0] for n in sorted(FIGURES)), "momentum-ideal")
+FIGURE_FILES: tuple[str, ...] = (
+    *(stem for n in sorted(FIGURES) for stem in (FIGURES[n][0], *([ORIGINAL_FIGURES[n][0]] if n in ORIGINAL_FIGURES else []))),
+    "momentum-ideal",
+)
 
 
 def write_figures(
@@ -352,6 +386,8 @@ def write_figures(
 ) -> list[Path]:
     """Write as PNG every figure (of ``numbers``, default all) whose cases are all in ``runs_by_name``.
 
+    A number also writes the same figure for the cases of the report's own
+    noise model (:data:`ORIGINAL_FIGURES`) when their runs are given.
     Figures whose cases are missing are skipped. The figures are built without
     pyplot, so nothing stays registered after saving.
 
@@ -374,12 +410,12 @@ def write_figures(
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     for n in wanted:
-        stem, names, build = FIGURES[n]
-        if not all(name in runs_by_name for name in names):
-            continue
-        fig = build(runs_by_name)
-        path = out / f"{stem}.png"
-        fig.savefig(path, dpi=DPI)
-        fig.clear()
-        written.append(path)
+        for stem, names, build in (FIGURES[n], *([ORIGINAL_FIGURES[n]] if n in ORIGINAL_FIGURES else [])):
+            if not all(name in runs_by_name for name in names):
+                continue
+            fig = build(runs_by_name)
+            path = out / f"{stem}.png"
+            fig.savefig(path, dpi=DPI)
+            fig.clear()
+            written.append(path)
     return written
