@@ -25,6 +25,7 @@ import pinocchio as pin
 from ._checks import parameter_vector
 from .errors import ModelError, ParameterError
 from .friction import FrictionModel, NoFriction, ViscousFriction
+from .urdf_checks import check_urdf
 
 __all__ = ["ElasticRobot", "State", "PowerTerms", "load_robot"]
 
@@ -232,8 +233,12 @@ class ElasticRobot:
                 needs (e.g. the Kinova Jaco of example-robot-data).
 
         Raises:
-            ModelError: the file does not exist, is not a valid URDF, has a
-                joint type the elastic model does not support, or the sidecar
+            ModelError: the file does not exist, is not a valid URDF, fails a
+                check of :func:`~elasticjoint.urdf_checks.check_urdf` (a moving
+                link without mass or with an impossible inertia, a revolute or
+                prismatic joint without ``<limit>``, a missing mesh file: the
+                message names it), has a joint type the elastic model does not
+                support, or the sidecar
                 does not match the URDF (a joint it names is not in the model,
                 or a model joint has no parameters).
             ParameterError: a parameter has a wrong shape or sign, or neither
@@ -269,6 +274,10 @@ class ElasticRobot:
                 f"(sidecar='params.toml'; none found at {str(path.with_suffix('.toml'))!r})",
             )
 
+        # ---- the URDF's elements checked first, so that errors name them (elasticjoint.urdf_checks)
+        locked = {**(dict(side.locked) if side is not None else {}), **dict(locked_joints or {})}
+        check_urdf(path, package_dirs=package_dirs, locked_joints=locked)
+
         # ---- the rigid-body model
         try:
             if continuous_joints == "revolute":
@@ -282,7 +291,6 @@ class ElasticRobot:
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ParameterError("gravity", gravity, "must be 3 finite numbers [m/s^2]")
-        locked = {**(dict(side.locked) if side is not None else {}), **dict(locked_joints or {})}
         model = _reduce(full, locked, path) if locked else full
         model.gravity = pin.Motion(g, np.zeros(3))
 

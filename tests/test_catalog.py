@@ -144,6 +144,41 @@ def test_yourdfpy_loads_with_filename_handler(name):
     assert set(d.arm_joints) | set(d.locked_joints) == set(movable)
 
 
+# the Panda's fingers locked open (yourdfpy moves panda_finger_joint2 as the mimic of joint1)
+FINGERS_OPEN = {"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.03}
+
+
+@pytest.mark.parametrize(("name", "fingers"), [*((n, "closed") for n in sorted(EXPECTED)), ("panda", "open")])
+def test_pinocchio_frames_match_yourdfpy_forward_kinematics(name, fingers):
+    """Every link frame of the loaded (reduced) model, at seeded random configurations within the
+    limits, where yourdfpy's own forward kinematics of the URDF puts it: 1e-9 m, 1e-9."""
+    from elasticjoint import load_robot
+
+    d = describe_robot(name)
+    locked = FINGERS_OPEN if fingers == "open" else dict(d.locked_joints)
+    robot = load_robot(name, locked_joints=locked)
+    urdf = yourdfpy.URDF.load(str(d.urdf_path), filename_handler=d.filename_handler(), load_meshes=False)
+    model, data = robot.model, robot.model.createData()
+    links = [(i, f.name) for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY]
+    assert {n for _, n in links} == set(urdf.link_map)  # every URDF link is a frame
+    rng = np.random.default_rng(sum(map(ord, name)))
+    lo = np.maximum(model.lowerPositionLimit, -np.pi)
+    hi = np.minimum(model.upperPositionLimit, np.pi)
+    for _ in range(5):
+        q = rng.uniform(lo, hi)
+        cfg = {**locked, **dict(zip(robot.joint_names, q, strict=True))}
+        urdf.update_cfg({j: cfg[j] for j in urdf.actuated_joint_names})
+        pin.framesForwardKinematics(model, data, q)
+        for i, link in links:
+            T = urdf.get_transform(link, urdf.base_link)  # link in the URDF's root frame
+            np.testing.assert_allclose(data.oMf[i].translation, T[:3, 3], rtol=0, atol=1e-9, err_msg=link)
+            np.testing.assert_allclose(data.oMf[i].rotation, T[:3, :3], rtol=0, atol=1e-9, err_msg=link)
+    if fingers == "open":  # the fingers did move: the left one 3 cm from the closed position
+        tip = robot.point_position(q, "panda_leftfinger")
+        closed = load_robot(name).point_position(q, "panda_leftfinger")
+        assert np.linalg.norm(tip - closed) == pytest.approx(0.03, abs=1e-12)
+
+
 def test_package_dirs_are_share_and_robots():
     d = describe_robot("panda")
     share, robots = (Path(p) for p in d.package_dirs)
