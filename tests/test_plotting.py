@@ -13,19 +13,26 @@ pytest.importorskip("matplotlib")
 
 from matplotlib.figure import Figure  # noqa: E402
 
+from elasticjoint import load_robot  # noqa: E402
 from elasticjoint.errors import ParameterError  # noqa: E402
 from elasticjoint.experiments import SCENARIOS, ScenarioRun, run_scenario  # noqa: E402
 from elasticjoint.plotting import (  # noqa: E402
+    DPI,
+    FIGSIZE,
     FIGURES,
     ZOOM_WINDOWS,
     measurements,
     plot_elastic_torque,
     plot_friction_compare,
     plot_friction_zoom,
+    plot_ideal_trajectory,
     plot_overview,
+    plot_robot,
     plot_tool_tip,
     write_figures,
 )
+from elasticjoint.plotting.robot import robot_geometry  # noqa: E402
+from elasticjoint.trajectories import ReportPath  # noqa: E402
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 
@@ -169,11 +176,22 @@ def test_measurements_replay_the_sensors(run):
     np.testing.assert_array_equal(measurements(noisy)["tau_J"], meas)  # repeatable
 
 
+def assert_png(path: Path, size_inches=FIGSIZE, dpi=DPI) -> np.ndarray:
+    """A PNG of the figure's size in pixels with something drawn on it; its pixels."""
+    from matplotlib.image import imread
+
+    pixels = imread(path)
+    assert pixels.shape[:2] == (round(size_inches[1] * dpi), round(size_inches[0] * dpi))
+    ink = (pixels[..., :3] < 0.9).any(axis=-1)  # not near-white
+    assert 0.01 < ink.mean() < 0.6, ink.mean()  # neither blank nor a filled rectangle
+    return pixels
+
+
 def test_write_figures(run, tmp_path):
     paths = write_figures({"ideal": run}, tmp_path / "figs")
     assert [p.name for p in paths] == ["fig05_ideal.png", "fig06_ideal_tool_tip.png"]
     for p in paths:
-        assert p.is_file() and p.stat().st_size > 10_000
+        assert_png(p)
     assert sorted(x.name for x in (tmp_path / "figs").iterdir()) == [p.name for p in paths]
     assert write_figures({"ideal": run}, tmp_path / "none", numbers=[17, 18]) == []
     assert [p.name for p in write_figures({"ideal": run}, tmp_path / "one", numbers=[6])] == [
@@ -192,6 +210,132 @@ def test_figures_table():
         assert (EXAMPLES / f"{stem}.py").is_file(), stem
     assert FIGURES[5][1] == ("ideal",)
     assert FIGURES[17][1] == tuple(n for n in SCENARIOS if n.startswith("friction-sweep-"))
+
+
+def test_every_figure_of_the_report_has_its_script():
+    """Figs. 3-18 (1 and 2 are diagrams): one examples/figNN_*.py each."""
+    numbers = sorted(int(p.name[3:5]) for p in EXAMPLES.glob("fig[0-9][0-9]_*.py"))
+    assert numbers == list(range(3, 19))
+
+
+#: the elbow3r at the start of the report's path (t = 0), the robot of Fig. 3 [rad]
+Q_START = np.array([np.pi / 2, -0.8230, 1.9823])
+
+
+@pytest.fixture(scope="module")
+def elbow():
+    return load_robot("elbow3r")
+
+
+def _gid_lines(ax, prefix):
+    return {(ln.get_gid() or "")[len(prefix):]: ln for ln in ax.get_lines() if (ln.get_gid() or "").startswith(prefix)}
+
+
+def test_robot_figure_draws_the_links_between_the_joints(elbow):
+    fig = plot_robot(elbow, Q_START, kind="collision")
+    (ax,) = fig.axes
+    axes = _gid_lines(ax, "axis:")
+    assert sorted(axes) == ["link1_0", "link2_0", "link3_0"]
+    # each link cylinder runs from its joint to the next (link 1 from the base), as Pinocchio places them
+    chain = {"link1_0": ("base_link", "link2"), "link2_0": ("link2", "link3"), "link3_0": ("link3", "tool_tip")}
+    for name, (a, b) in chain.items():
+        drawn = np.column_stack([axes[name].get_data_3d()[i] for i in range(3)])
+        np.testing.assert_allclose(drawn, [elbow.point_position(Q_START, a), elbow.point_position(Q_START, b)],
+                                   atol=1e-12, err_msg=name)
+    # the report's closed form (x, y, z of the tool tip): the start point of eq. 15, (0, 0.5, 0.5) m
+    tip = _gid_lines(ax, "tip")[""]
+    np.testing.assert_allclose(np.ravel(tip.get_data_3d()), [0.0, 0.5, 0.5], atol=2e-4)
+    joints = np.column_stack(_gid_lines(ax, "joints")[""].get_data_3d())
+    np.testing.assert_allclose(joints[1], [0.0, 0.0, 0.5], atol=1e-12)  # joint 2 at L1 above the base
+    assert ax.get_xlabel() == "x [m]" and ax.get_zlabel() == "z [m]"
+
+
+def test_robot_figure_cylinders_have_the_urdf_radii(elbow):
+    fig = plot_robot(elbow, Q_START)  # visual: the base disc too
+    (ax,) = fig.axes
+    surfaces = {c.get_gid(): c for c in ax.collections if (c.get_gid() or "").startswith("geometry:")}
+    assert sorted(surfaces) == ["geometry:base_link_0", "geometry:link1_0", "geometry:link2_0", "geometry:link3_0"]
+    shapes = {s["name"]: s for s in robot_geometry(elbow, Q_START)}
+    radii = {"base_link_0": (0.3, 0.05), "link1_0": (0.2, 0.5), "link2_0": (0.1, 0.5), "link3_0": (0.1, 0.4)}
+    for name, (radius, length) in radii.items():
+        assert (shapes[name]["type"], shapes[name]["radius"], shapes[name]["length"]) == ("cylinder", radius, length)
+    # the rims of link 2 drawn at 0.1 m around the segment joint 2 - joint 3, at its two ends
+    a, b = elbow.point_position(Q_START, "link2"), elbow.point_position(Q_START, "link3")
+    u = (b - a) / np.linalg.norm(b - a)
+    rims = _gid_lines(ax, "rim:link2_0:")
+    for side, offset in (("lower", 0.0), ("upper", 0.5)):
+        rel = np.column_stack(rims[side].get_data_3d()) - a
+        along = rel @ u
+        np.testing.assert_allclose(along, offset, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(rel - np.outer(along, u), axis=1), 0.1, atol=1e-12)
+
+
+def test_robot_figure_of_a_mesh_robot():
+    ur5 = load_robot("ur5")
+    q = np.array([0.3, -1.2, 1.0, -0.5, 0.8, 0.1])
+    shapes = robot_geometry(ur5, q)
+    assert [s["type"] for s in shapes] == ["mesh"] * 7
+    fig = plot_robot(ur5, q)
+    (ax,) = fig.axes
+    assert len([c for c in ax.collections if (c.get_gid() or "").startswith("geometry:")]) == 7
+    # the wrist mesh surrounds its link frame: its vertices lie within 0.15 m of wrist_3_link
+    wrist = next(s for s in shapes if s["name"].startswith("wrist_3_link"))
+    centre = ur5.point_position(q, "wrist_3_link")
+    assert np.linalg.norm(wrist["vertices"] - centre, axis=1).max() < 0.15
+
+
+def test_robot_figure_refuses_bad_arguments(elbow):
+    with pytest.raises(ParameterError, match="kind"):
+        plot_robot(elbow, Q_START, kind="inertial")
+    with pytest.raises(ParameterError, match="3 finite"):
+        plot_robot(elbow, [0.0, 1.0])
+
+
+def test_ideal_trajectory_figure():
+    fig = plot_ideal_trajectory()
+    ax3, axt = fig.axes
+    lines = _gid_lines(ax3, "")
+    start = np.ravel(lines["start"].get_data_3d())
+    np.testing.assert_allclose(start, [0.0, 0.5, 0.5], atol=1e-15)  # x0 + r, y0, z0 (eq. 15 at t = 0)
+    arc = np.column_stack(lines["arc"].get_data_3d())
+    centre = np.array([-0.3, 0.5, 0.5])
+    np.testing.assert_allclose(np.linalg.norm(arc - centre, axis=1), 0.3, atol=1e-12)  # radius r
+    np.testing.assert_allclose(arc[:, 1], 0.5)  # in the plane y = y0
+    theta = np.pi / 9 * 10.0  # w T1
+    stop = centre + 0.3 * np.array([np.cos(theta), 0.0, np.sin(theta)])
+    np.testing.assert_allclose(arc[-1], stop, atol=1e-12)
+    np.testing.assert_allclose(np.ravel(lines["stop"].get_data_3d()), stop, atol=1e-12)
+    line = np.column_stack(lines["line"].get_data_3d())
+    np.testing.assert_allclose(line[0], stop, atol=1e-12)
+    np.testing.assert_allclose(line[-1], stop + [-0.1, -0.4, 0.0], atol=1e-12)  # eq. 17: dx, dy
+    np.testing.assert_allclose(np.ravel(lines["end"].get_data_3d()), stop + [-0.1, -0.4, 0.0], atol=1e-12)
+    np.testing.assert_allclose(line[:, 2], stop[2])  # constant z
+    # the time panel: z rises on the arc to z0 + r at w t = pi/2 (t = 4.5 s), then stays at the stop's z
+    z = _gid_lines(axt, "")["z"]
+    t, zt = z.get_xdata(), z.get_ydata()
+    assert zt.max() == pytest.approx(0.8, abs=1e-6) and t[np.argmax(zt)] == pytest.approx(4.5, abs=0.01)
+    np.testing.assert_allclose(zt[t >= 10.0], stop[2], atol=1e-12)
+    assert "Fig. 4" in fig.get_suptitle()
+    with pytest.raises(ParameterError, match="dt"):
+        plot_ideal_trajectory(dt=0.0)
+    shifted = plot_ideal_trajectory(ReportPath(y0=0.2))
+    np.testing.assert_allclose(np.ravel(_gid_lines(shifted.axes[0], "")["start"].get_data_3d()), [0.0, 0.2, 0.5])
+
+
+@pytest.mark.parametrize("script", ["fig03_robot.py", "fig04_ideal_trajectory.py"])
+def test_figure_scripts_write_their_png(script, tmp_path):
+    """The scripts run as written; their PNG is the figure's size and not blank."""
+    import shutil
+
+    shutil.copytree(EXAMPLES.parent / "robots", tmp_path / "robots")
+    (tmp_path / "examples").mkdir()
+    shutil.copy(EXAMPLES / script, tmp_path / "examples" / script)
+    proc = subprocess.run([sys.executable, str(tmp_path / "examples" / script)], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    png = tmp_path / "examples" / "output" / script.replace(".py", ".png")
+    assert proc.stdout.strip() == str(png)
+    assert_png(png)
 
 
 def test_import_is_lazy():

@@ -1,5 +1,7 @@
 """Figures from runs, built without pyplot; matplotlib is imported only when a figure is drawn.
 
+* :mod:`~elasticjoint.plotting.robot`: the robot's URDF geometry at one configuration (Fig. 3).
+* :mod:`~elasticjoint.plotting.trajectory`: the desired tool-tip path of eqs. 15-17 (Fig. 4).
 * :mod:`~elasticjoint.plotting.report`: the report's Figs. 5-18 (:func:`write_figures`).
 * :mod:`~elasticjoint.plotting.momentum`: the energy residual beside the momentum residual.
 * :mod:`~elasticjoint.plotting.study`: the figure of an any-robot study.
@@ -22,7 +24,9 @@ from .report import (
     plot_tool_tip,
     write_figures,
 )
+from .robot import GEOMETRY_KINDS, plot_robot, robot_geometry
 from .study import plot_study
+from .trajectory import plot_ideal_trajectory
 
 __all__ = [
     "plot_overview",
@@ -41,4 +45,8 @@ __all__ = [
     "write_momentum_figure",
     "MARGIN",
     "plot_study",
+    "plot_robot",
+    "robot_geometry",
+    "GEOMETRY_KINDS",
+    "plot_ideal_trajectory",
 ]
