@@ -1,129 +1,129 @@
 """Write docs/REPRODUCTION.md: the report's claims beside this project's measured results.
 
-Every number in the document comes from a ``summary.json`` written by
-``elasticjoint reproduce``; the prose states the report's claims and the
-physics that explains where the measurements differ.
+Every number in the document and every verdict comes from a ``summary.json``
+written by ``elasticjoint reproduce``: :data:`REPORT_CLAIMS` states what the
+report expects per case and phase (a detection, and for some a delay), the
+verdict compares that with the measured detection and first-detection time,
+and the explanations are templates filled with the measured values. Only the
+cases present in the summary are rendered; a case of the summary that
+:data:`REPORT_CLAIMS` does not list is rendered without claims.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 __all__ = [
+    "Claim",
+    "CaseClaims",
     "REPORT_CLAIMS",
     "EXPLANATIONS",
     "MOMENTUM_NOTES",
+    "verdict",
     "render_reproduction",
     "render_momentum_section",
     "write_reproduction",
 ]
 
-#: What the report says, per case and phase: (claim, detection the report expects or None).
-REPORT_CLAIMS: dict[str, dict[str, tuple[str, bool | None]]] = {
-    "ideal": {
-        "A": ("no contact: sigma stays at 0", False),
-        "B": ("contact at the tool tip detected at once", True),
-        "C": ("no contact; the robot stops at the arc's end", False),
-        "D": ("not detected: the robot is at rest", False),
-        "E": ("no contact, robot at rest", False),
-        "F": ("detected about 1.5 s after the motion starts", True),
-        "G": ("not detected: the force is orthogonal to the velocity", False),
-    },
-    "encoder-noise": {
-        "A": ("frequent threshold crossings without contact", None),
-        "C": ("frequent threshold crossings without contact", None),
-        "E": ("frequent threshold crossings without contact", None),
-    },
-    "torque-noise": {
-        "A": ("residual as in the ideal case", False),
-        "B": ("collision recognised", True),
-        "C": ("residual as in the ideal case", False),
-        "E": ("residual as in the ideal case", False),
-        "F": ("collision recognised", True),
-    },
-    "no-friction-model": {
-        "A": ("no significant change from the ideal profile", False),
-        "B": ("collision still identified", True),
-        "C": ("no significant change from the ideal profile", False),
-        "F": ("collision still identified", True),
-    },
+
+class Claim(NamedTuple):
+    """What the report says about one phase of one case.
+
+    Attributes:
+        text: the report's words.
+        detected: the detection the report expects (True, False), or None if
+            the report states none (no verdict then).
+        delay: the report's first-detection time [s] after ``since``, or None
+            (the detection alone is compared).
+        since: the time [s] the report counts ``delay`` from, or None for the
+            start of the phase's contact.
+        tolerance: how far [s] the measured delay may lie from ``delay`` and
+            still agree ("about 1.5 s").
+    """
+
+    text: str
+    detected: bool | None
+    delay: float | None = None
+    since: float | None = None
+    tolerance: float = 0.3
+
+
+@dataclass(frozen=True)
+class CaseClaims(Mapping[str, Claim]):
+    """The report's claims for one case: phase letter -> :class:`Claim`, and the explanations
+    (keys of :data:`EXPLANATIONS`) that follow the case's table."""
+
+    phases: Mapping[str, Claim]
+    topics: tuple[str, ...] = field(default=())
+
+    def __getitem__(self, letter: str) -> Claim:
+        return self.phases[letter]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.phases)
+
+    def __len__(self) -> int:
+        return len(self.phases)
+
+
+_NOISE_CROSSINGS = "frequent threshold crossings without contact"
+
+#: What the report says, per case: one entry per case (claims per phase and the explanations).
+REPORT_CLAIMS: dict[str, CaseClaims] = {
+    "ideal": CaseClaims(
+        {
+            "A": Claim("no contact: sigma stays at 0", False),
+            "B": Claim("contact at the tool tip detected at once", True, delay=0.0, tolerance=0.05),
+            "C": Claim("no contact; the robot stops at the arc's end", False),
+            "D": Claim("not detected: the robot is at rest", False),
+            "E": Claim("no contact, robot at rest", False),
+            # eq. 17: the line motion starts at T2 = 20 s
+            "F": Claim("detected about 1.5 s after the motion starts", True, delay=1.5, since=20.0),
+            "G": Claim("not detected: the force is orthogonal to the velocity", False),
+        },
+        ("solver", "rest", "ramp", "orthogonal"),
+    ),
+    "encoder-noise": CaseClaims(
+        {letter: Claim(_NOISE_CROSSINGS, None) for letter in ("A", "C", "E")},
+        ("encoder_noise",),
+    ),
+    "torque-noise": CaseClaims(
+        {
+            "A": Claim("residual as in the ideal case", False),
+            "B": Claim("collision recognised", True),
+            "C": Claim("residual as in the ideal case", False),
+            "E": Claim("residual as in the ideal case", False),
+            "F": Claim("collision recognised", True),
+        },
+        ("torque_noise",),
+    ),
+    "no-friction-model": CaseClaims(
+        {
+            "A": Claim("no significant change from the ideal profile", False),
+            "B": Claim("collision still identified", True),
+            "C": Claim("no significant change from the ideal profile", False),
+            "F": Claim("collision still identified", True),
+        },
+        ("no_friction",),
+    ),
 }
 for _dv in ("0.8", "2", "5", "10"):
-    REPORT_CLAIMS[f"friction-sweep-{_dv}"] = {
-        "B": ("collision detected", True),
-        "C": ("fluctuations after the contact, within eps: no false positive", False),
-        "D": ("the report says every collision is detected", True),
-        "F": ("collision detected", True),
-        "G": ("the report says every collision is detected", True),
-    }
-
-#: Why a measurement may differ from the report, by topic.
-EXPLANATIONS: dict[str, str] = {
-    "rest": (
-        "At rest no work is done: the energy residual is a filtered external power "
-        "q_dot^T tau_ext (eq. 14), which vanishes when q_dot = 0. A force that hits a robot at "
-        "rest moves it only by the small elastic deflection it causes, so sigma shows a short "
-        "blip at the force's onset and release (the work of that deflection) and nothing while "
-        "the force is held."
-    ),
-    "orthogonal": (
-        "A force orthogonal to the contact point's velocity does no work (eq. 14): sigma stays "
-        "near zero while the robot moves through it, apart from the onset and release transients."
-    ),
-    "friction_sign": (
-        "The report writes friction as f = -D_v theta_dot and subtracts it inside the residual, "
-        "theta_dot^T (tau_m - f), so it adds the friction power D_v |theta_dot|^2 instead of "
-        "removing it. This project's default residual removes it (theta_dot^T (tau_m - tau_F), "
-        "tau_F = D_v theta_dot); the column sigma_report keeps the report's sign and shows the "
-        "error that grows with D_v (Figures 13 to 18)."
-    ),
-    "torque_noise": (
-        "In the report's model the residual took its elastic energy from the encoders "
-        "(theta - q), so the torque-sensor noise never reached it: hence 'as in the ideal case'. "
-        "This project's torque-noise case takes the elastic energy from the torque sensors, "
-        "0.5 tau_J^T K_J^-1 tau_J, where a 1 % noise on ~60 Nm gives ~4 mJ of energy noise and so "
-        "a few W of sigma at k_sigma = 900 1/s; the column sigma_encoders repeats the report's "
-        "choice and stays as quiet as the noise-free case. Its 'detections' of D and G are "
-        "noise crossings while those contacts act, not their power (which stays near zero)."
-    ),
-    "encoder_noise": (
-        "With gamma = 0.001 on the encoders, eq. 21 perturbs q and theta by about 1-3 mrad, "
-        "comparable to the elastic deflection theta - q (about 7 mrad on joint 2). The elastic "
-        "energy and the motor work tau_m^T (theta_k - theta_(k-1)) then carry errors of order "
-        "0.1 J per sample, which k_sigma = 900 1/s turns into sigma of hundreds of W: the "
-        "report's conclusion (encoders are worse than torque sensors) holds, by a wider margin "
-        "than its figure shows. With sigma above eps nearly everywhere, its 'detections' of D "
-        "and G say nothing about those contacts."
-    ),
-    "solver": (
-        "The report's Simulink model used a variable-step solver with relative tolerance 1e-3, "
-        "so its 'ideal' residual was not exactly zero either. Here the plant is a fixed-step "
-        "semi-implicit Euler at 10 kHz and the monitor's motor work over a control period is "
-        "exact for the zero-order-hold torque, which leaves sigma at the level of the "
-        "integrator's O(h) energy error."
-    ),
-    "no_friction": (
-        "Without the friction term the residual reads -D_v |theta_dot|^2, the friction power "
-        "(at most a few hundredths of a W here, for D_v = 0.8 and the slow path): far below eps."
-    ),
-    "ramp": (
-        "Contact F grows from zero while the robot rests (18-20 s), so it does no work until "
-        "the line motion starts at 20 s; the external power then grows with the force and "
-        "crosses eps after about 1.5 s, as in the report."
-    ),
-}
-
-_SOURCES = {"encoders": "encoders (theta - q)", "torque": "torque sensors"}
-
-_TOPICS = {
-    "ideal": ("solver", "rest", "ramp", "orthogonal"),
-    "encoder-noise": ("encoder_noise",),
-    "torque-noise": ("torque_noise",),
-    "no-friction-model": ("no_friction",),
-}
+    REPORT_CLAIMS[f"friction-sweep-{_dv}"] = CaseClaims(
+        {
+            "B": Claim("collision detected", True),
+            "C": Claim("fluctuations after the contact, within eps: no false positive", False),
+            "D": Claim("the report says every collision is detected", True),
+            "F": Claim("collision detected", True),
+            "G": Claim("the report says every collision is detected", True),
+        },
+        ("friction_sign", "rest", "orthogonal"),
+    )
 
 
+# ------------------------------------------------------------------ formatting
 def _fmt(x: Any, digits: int = 3) -> str:
     if x is None:
         return "-"
@@ -138,14 +138,211 @@ def _fmt(x: Any, digits: int = 3) -> str:
     return str(x)
 
 
-def _agreement(claim: tuple[str, bool | None] | None, row: dict[str, Any]) -> str:
-    if claim is None or claim[1] is None:
+def _measured_delay(claim: Claim, row: Mapping[str, Any]) -> float | None:
+    first = row.get("first_detection")
+    if first is None:
+        return None
+    return float(first) - (float(row["start"]) if claim.since is None else claim.since)
+
+
+def verdict(claim: Claim | None, row: Mapping[str, Any]) -> str:
+    """``"agrees"``, ``"**differs**"`` or ``""`` (no expectation) for one phase row of a summary.
+
+    The measured detection must be the claimed one; where the claim gives a
+    delay, the measured first detection must also lie within its tolerance.
+    A differing delay is written beside the verdict, with the report's.
+    """
+    if claim is None or claim.detected is None:
         return ""
-    return "agrees" if bool(row["detected"]) == claim[1] else "**differs**"
+    if bool(row["detected"]) != claim.detected:
+        return "**differs**"
+    if claim.delay is None or not claim.detected:
+        return "agrees"
+    measured = _measured_delay(claim, row)
+    assert measured is not None  # detected: it has a first detection
+    if abs(measured - claim.delay) <= claim.tolerance:
+        return "agrees"
+    return f"**differs** (delay {_fmt(measured)} s, the report {_fmt(claim.delay)} s)"
 
 
-def _case_section(name: str, case: dict[str, Any]) -> list[str]:
-    claims = REPORT_CLAIMS.get(name, {})
+# ---------------------------------------------------------------- explanations
+def _phase(case: Mapping[str, Any], letter: str) -> Mapping[str, Any] | None:
+    return case["phases"].get(letter)
+
+
+def _monitor(case: Mapping[str, Any]) -> Mapping[str, Any]:
+    return case["parameters"]["monitor"]
+
+
+def _quiet_max(case: Mapping[str, Any]) -> float | None:
+    quiet = [r["max_abs_sigma_quiet"] for r in case["phases"].values() if r.get("max_abs_sigma_quiet") is not None]
+    return max(quiet) if quiet else None
+
+
+def _against_eps(value: float | None, eps: float) -> str:
+    if value is None:
+        return "not measured"
+    return f"{_fmt(value)} W, {'below' if value < eps else 'above'} eps = {_fmt(eps)} W"
+
+
+def _explain_rest(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    row, eps = _phase(case, "D"), _monitor(case)["threshold"]
+    measured = (
+        f" Here, during D, max |sigma| = {_against_eps(row['max_abs_sigma'], eps)}: "
+        f"{'detected' if row['detected'] else 'not detected'}."
+        if row is not None else ""
+    )
+    return (
+        "At rest no work is done: the energy residual is a filtered external power "
+        "q_dot^T tau_ext (eq. 14), which vanishes when q_dot = 0. A force that hits a robot at "
+        "rest moves it only by the small elastic deflection it causes, so sigma shows a short "
+        "blip at the force's onset and release (the work of that deflection) and nothing while "
+        "the force is held." + measured
+    )
+
+
+def _explain_orthogonal(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    row, eps = _phase(case, "G"), _monitor(case)["threshold"]
+    measured = (
+        f" Here, during G, max |sigma| = {_against_eps(row['max_abs_sigma'], eps)}: "
+        f"{'detected' if row['detected'] else 'not detected'}."
+        if row is not None else ""
+    )
+    return (
+        "A force orthogonal to the contact point's velocity does no work (eq. 14): sigma stays "
+        "near zero while the robot moves through it, apart from the onset and release transients." + measured
+    )
+
+
+def _explain_friction_sign(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    report = case.get("variants", {}).get("sigma_report")
+    dv = case["parameters"]["plant_friction"]
+    measured = (
+        f" Here (D_v = {dv:g} Nms/rad) sigma_report reaches {_fmt(report['max_abs_quiet'])} W outside the contacts "
+        f"and their settling, sigma {_fmt(_quiet_max(case))} W."
+        if report is not None else ""
+    )
+    return (
+        "The report writes friction as f = -D_v theta_dot and subtracts it inside the residual, "
+        "theta_dot^T (tau_m - f), so it adds the friction power D_v |theta_dot|^2 instead of "
+        "removing it. This project's default residual removes it (theta_dot^T (tau_m - tau_F), "
+        "tau_F = D_v theta_dot); the column sigma_report keeps the report's sign and shows the "
+        "error that grows with D_v (Figures 13 to 18)." + measured
+    )
+
+
+def _explain_torque_noise(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    params, mon = case["parameters"], _monitor(case)
+    gamma = params["sensors"]["torque"]
+    encoders = case.get("variants", {}).get("sigma_encoders")
+    text = (
+        "In the report's model the residual took its elastic energy from the encoders "
+        "(theta - q), so the torque-sensor noise never reached it: hence 'as in the ideal case'. "
+        f"This case takes the elastic energy from the {_SOURCES.get(mon['elastic_energy'], mon['elastic_energy'])}, "
+        "0.5 tau_J^T K_J^-1 tau_J when from the torque sensors, where a torque noise of "
+        f"gamma = {gamma:g} becomes energy noise and, through k_sigma = {mon['gain']:g} 1/s, "
+        f"sigma noise: max |sigma| outside contacts and settling = {_against_eps(_quiet_max(case), mon['threshold'])}."
+    )
+    if encoders is not None:
+        text += (
+            " The column sigma_encoders repeats the report's choice: "
+            f"{_against_eps(encoders['max_abs_quiet'], mon['threshold'])} there."
+        )
+    at_rest = [c for c in ("D", "G") if c in case["contacts_detected"]]
+    if at_rest:
+        text += (
+            f" Its detections of {' and '.join(at_rest)} (contacts that do little work) are noise crossings "
+            "while those contacts act, not their power."
+        )
+    return text
+
+
+def _explain_encoder_noise(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    params, mon = case["parameters"], _monitor(case)
+    sensors = params["sensors"]
+    quiet = _quiet_max(case)
+    text = (
+        f"With gamma = {sensors['link_encoder']:g} (link) and {sensors['motor_encoder']:g} (motor) on the "
+        "encoders, eq. 21 perturbs q and theta by gamma times their values, comparable to the elastic "
+        "deflection theta - q. The elastic energy and the motor work tau_m^T (theta_k - theta_(k-1)) then "
+        f"carry errors that k_sigma = {mon['gain']:g} 1/s turns into sigma of {_against_eps(quiet, mon['threshold'])} "
+        f"outside contacts, with false positives for {_fmt(case['false_positive_time'])} s."
+    )
+    torque = summary["cases"].get("torque-noise")
+    torque_quiet = None if torque is None else _quiet_max(torque)
+    if quiet is not None and torque_quiet is not None:
+        holds = quiet > torque_quiet
+        text += (
+            f" The report's conclusion (encoders are worse than torque sensors) "
+            f"{'holds' if holds else 'does not hold'} here: {_fmt(quiet)} W against {_fmt(torque_quiet)} W "
+            "with torque-sensor noise."
+        )
+    at_rest = [c for c in ("D", "G") if c in case["contacts_detected"]]
+    if at_rest and quiet is not None and quiet > mon["threshold"]:
+        text += f" With sigma above eps outside the contacts, its detections of {' and '.join(at_rest)} say nothing about them."
+    return text
+
+
+def _explain_solver(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    params, mon = case["parameters"], _monitor(case)
+    return (
+        "The report's Simulink model used a variable-step solver with relative tolerance 1e-3, "
+        f"so its 'ideal' residual was not exactly zero either. Here the plant is the fixed-step "
+        f"'{params.get('integrator', '?')}' integrator at {1.0 / params['plant_step']:g} Hz and the monitor runs "
+        f"at {1.0 / params['control_period']:g} Hz; its motor work over a control period is exact for the "
+        "zero-order-hold torque, which leaves sigma at the level of the integrator's energy error: max |sigma| "
+        f"outside contacts and settling = {_against_eps(_quiet_max(case), mon['threshold'])}."
+    )
+
+
+def _explain_no_friction(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    dv, mon = case["parameters"]["plant_friction"], _monitor(case)
+    return (
+        "Without the friction term the residual reads -D_v |theta_dot|^2, the friction power "
+        f"(D_v = {dv:g} Nms/rad here): max |sigma| outside contacts and settling = "
+        f"{_against_eps(_quiet_max(case), mon['threshold'])}."
+    )
+
+
+def _explain_ramp(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    row = _phase(case, "F")
+    claim = REPORT_CLAIMS["ideal"]["F"]
+    since = claim.since
+    text = (
+        f"Contact F grows from zero while the robot rests, so it does no work until the line motion starts "
+        f"at {since:g} s (eq. 17); the external power then grows with the force."
+    )
+    if row is None:
+        return text
+    measured = _measured_delay(claim, row) if row["detected"] else None
+    if measured is None:
+        return text + f" Here sigma never crosses eps during F (max |sigma| = {_fmt(row['max_abs_sigma'])} W)."
+    agrees = abs(measured - claim.delay) <= claim.tolerance if claim.delay is not None else False
+    return text + (
+        f" Here sigma crosses eps at {_fmt(row['first_detection'], 4)} s, {_fmt(measured)} s after the motion "
+        f"starts; the report says about {_fmt(claim.delay)} s: {'agrees' if agrees else '**differs**'}."
+    )
+
+
+#: Why a measurement may differ from the report, by topic: ``f(case name, case, summary) -> str``,
+#: a paragraph whose numbers are the case's.
+EXPLANATIONS: dict[str, Callable[[str, Mapping[str, Any], Mapping[str, Any]], str]] = {
+    "rest": _explain_rest,
+    "orthogonal": _explain_orthogonal,
+    "friction_sign": _explain_friction_sign,
+    "torque_noise": _explain_torque_noise,
+    "encoder_noise": _explain_encoder_noise,
+    "solver": _explain_solver,
+    "no_friction": _explain_no_friction,
+    "ramp": _explain_ramp,
+}
+
+_SOURCES = {"encoders": "encoders (theta - q)", "torque": "torque sensors"}
+
+
+# --------------------------------------------------------------------- sections
+def _case_section(name: str, case: dict[str, Any], summary: Mapping[str, Any]) -> list[str]:
+    claims = REPORT_CLAIMS.get(name)
     params = case["parameters"]
     lines = [
         f"### `{name}`: {case['title']}",
@@ -163,13 +360,13 @@ def _case_section(name: str, case: dict[str, Any]) -> list[str]:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for letter, row in case["phases"].items():
-        claim = claims.get(letter)
+        claim = claims.get(letter) if claims is not None else None
         lines.append(
             f"| {letter} | {row['start']:g}-{row['end']:g} | {row['contact'] or '-'} | "
-            f"{claim[0] if claim else '-'} | {_fmt(row['max_abs_sigma'])} | "
+            f"{claim.text if claim else '-'} | {_fmt(row['max_abs_sigma'])} | "
             f"{_fmt(row['max_abs_sigma_quiet'])} | {_fmt(row['detected'])} | "
             f"{_fmt(row['first_detection'], 4)} | {_fmt(row['detection_delay'])} | "
-            f"{_fmt(row['false_positive_time'])} | {_agreement(claim, row)} |"
+            f"{_fmt(row['false_positive_time'])} | {verdict(claim, row)} |"
         )
     lines.append("")
     variants = case.get("variants", {})
@@ -180,12 +377,55 @@ def _case_section(name: str, case: dict[str, Any]) -> list[str]:
         )
     if variants:
         lines.append("")
-    topics = _TOPICS.get(name, ("friction_sign", "rest", "orthogonal") if name.startswith("friction-sweep") else ())
+    topics = claims.topics if claims is not None else ()
     for topic in topics:
-        lines.append(f"- {EXPLANATIONS[topic]}")
+        lines.append(f"- {EXPLANATIONS[topic](name, case, summary)}")
     if topics:
         lines.append("")
     return lines
+
+
+def _vector(x: Any) -> str:
+    return "[" + ", ".join(f"{float(v):g}" for v in x) + "]"
+
+
+def _contact_text(c: Mapping[str, Any]) -> str:
+    """One contact of a scenario's parameters, in words: label, force, link, interval."""
+    offset = c.get("offset") or (0.0, 0.0, 0.0)
+    where = c["link"] + (f" at {_vector(offset)} m" if any(float(v) != 0.0 for v in offset) else "")
+    profile = c.get("profile", "constant")
+    force = f"{_vector(c['force'])} N" if profile == "constant" else f"a {profile} to {_vector(c['force'])} N"
+    return f"{c.get('label', '?')} {force} on {where}, {c['start']:g}-{c['end']:g} s"
+
+
+def _setup_text(summary: Mapping[str, Any]) -> str:
+    """The runs' set-up, from the cases' parameters (shared values once, differing ones per case)."""
+    cases = summary["cases"]
+    if not cases:
+        return "The summary holds no case."
+    params = [c["parameters"] for c in cases.values()]
+    first = params[0]
+
+    def shared(key: str) -> bool:
+        return all(p.get(key) == first.get(key) for p in params)
+
+    parts = []
+    if shared("duration") and shared("trajectory"):
+        parts.append(f"Each case runs the {first['duration']:g} s '{first.get('trajectory', '?')}' path")
+    else:
+        parts.append("The cases run " + ", ".join(f"`{n}` {c['parameters']['duration']:g} s" for n, c in cases.items()))
+    if shared("contacts"):
+        contacts = first.get("contacts") or []
+        parts.append(" with the contacts " + "; ".join(_contact_text(c) for c in contacts) if contacts else " without contacts")
+    else:
+        parts.append(" with the contacts listed in each case's parameters")
+    if shared("plant_step") and shared("control_period"):
+        parts.append(
+            f", plant step {first['plant_step']:g} s, control and monitor at {1.0 / first['control_period']:g} Hz."
+        )
+    else:
+        parts.append(", with the plant step and control period of each case's parameters.")
+    return "".join(parts)
 
 
 def render_reproduction(summary: dict[str, Any]) -> str:
@@ -197,33 +437,37 @@ def render_reproduction(summary: dict[str, Any]) -> str:
         "(or `elasticjoint document out/summary.json`); do not edit by hand. "
         f"Produced by {summary.get('generated_by', 'elasticjoint')}.",
         "",
-        "Each case runs the 30 s path of section 5 with the four contacts of eq. 18 (signs as in "
-        "the report's model: B [-30, -20, 0] N at the tool tip 3-6 s; D [0, 0, -15] N on link 3 at "
-        "0.2 m, 12-16 s; F the ramp 0.5 [10, -20, 0] (t - 18) N at the tool tip, 18-23 s; G "
-        "[0, 0, -35] N on link 2 at 0.35 m, 26-29 s), plant step 1e-4 s, control and monitor at "
-        "1 kHz. "
-        + summary.get("phase_labels_note", ""),
+        _setup_text(summary) + (" " + summary["phase_labels_note"] if summary.get("phase_labels_note") else ""),
         "",
         "'Outside settling' leaves out the contacts and the 5/k_sigma after each contact ends; "
         "false positives count the time above eps there. A contact counts as detected when "
         "|sigma| > eps while it acts or within the settling time after it ends; in a phase "
-        "without contact, 'detected' means a false positive there. Events are listed in "
-        "summary.json (the first 20 per signal; all are counted).",
+        "without contact, 'detected' means a false positive there. The verdict compares the "
+        "report's expected detection (and, where the report gives one, its delay) with the "
+        "measured one. Events are listed in summary.json (the first 20 per signal; all are counted).",
         "",
         "## Overview",
         "",
-        "| case | contacts detected | false positives [s] | max abs(sigma) outside contacts [W] |",
-        "|---|---|---|---|",
+        "| case | contacts detected | false positives [s] | max abs(sigma) outside contacts [W] "
+        "| phases that agree with the report | that differ |",
+        "|---|---|---|---|---|---|",
     ]
     for name, case in summary["cases"].items():
-        quiet = [r["max_abs_sigma_quiet"] for r in case["phases"].values() if r["max_abs_sigma_quiet"] is not None]
+        claims = REPORT_CLAIMS.get(name)
+        verdicts = {
+            letter: verdict(claims.get(letter) if claims is not None else None, row)
+            for letter, row in case["phases"].items()
+        }
+        agree = [k for k, v in verdicts.items() if v == "agrees"]
+        differ = [k for k, v in verdicts.items() if v.startswith("**differs**")]
         lines.append(
             f"| `{name}` | {case['contacts_detected_count']} ({', '.join(case['contacts_detected']) or 'none'}) "
-            f"| {_fmt(case['false_positive_time'])} | {_fmt(max(quiet) if quiet else None)} |"
+            f"| {_fmt(case['false_positive_time'])} | {_fmt(_quiet_max(case))} "
+            f"| {', '.join(agree) or '-'} | {', '.join(differ) or '-'} |"
         )
     lines += ["", "## Case by case", ""]
     for name, case in summary["cases"].items():
-        lines += _case_section(name, case)
+        lines += _case_section(name, case, summary)
     if any("momentum" in case for case in summary["cases"].values()):
         lines += ["", *render_momentum_section(summary)]
     extra = summary.get("extra_sections", [])
@@ -241,17 +485,16 @@ MOMENTUM_NOTES: tuple[str, ...] = (
     "sensor measures what crosses the joint). The torque-free variant r_total uses the total "
     "momentum M q_dot + B theta_dot, the commanded torque and the monitor's friction model instead "
     "of tau_J.",
-    "Discrete time (1 kHz): r_k = a r_(k-1) + (1 - a) u_k / T with a = exp(-K_I T) and "
+    "Discrete time (the monitor's period T): r_k = a r_(k-1) + (1 - a) u_k / T with a = exp(-K_I T) and "
     "u_k = p_k - p_(k-1) - T/2 (h_(k-1) + h_k) (- T tau_m for r_total), h = tau_J + C^T q_dot - g: "
     "the momentum change is exact, the held motor torque's impulse is exact, the trapezoid on h "
-    "errs by T^2/12 |h''| (below 1 % of the joint torque's elastic oscillation here, whose modes "
-    "are at 160-330 rad/s).",
+    "errs by T^2/12 |h''|, small while the joint torque's elastic oscillation is slow against T.",
     "Isolation: the struck link is the last joint j with |r_j| > eps_j (a force on link k reaches "
     "joints 1..k only). It answers a lower link when the force exerts no moment about the struck "
-    "link's joint axis (its line meets the axis or is parallel to it): during B, from about 4.27 to "
-    "4.42 s, the horizontal tool-tip force [-30, -20, 0] N is perpendicular to the arm's vertical "
-    "plane, i.e. parallel to the axes of joints 2 and 3, so only joint 1 feels it and the rule "
-    "answers link 1 (the isolation share below 100 % in the table).",
+    "link's joint axis (its line meets the axis or is parallel to it): the horizontal tool-tip force of "
+    "B is, while the arm's vertical plane is perpendicular to it, parallel to the axes of joints 2 and 3, "
+    "so only joint 1 feels it and the rule answers link 1; the isolation share in the table counts the "
+    "samples where it answers the struck link.",
     "Identification at the tool tip: F_hat = (J_tip^T)^+ r, logged as F_hat_x/y/z wherever a "
     "collision is detected (NaN elsewhere). It is the right force only for a contact at the tool "
     "tip (B, F); for D and G the same formula shows what a wrong contact point gives. For the ramp F, "
