@@ -246,8 +246,19 @@ def test_kinova_jaco_from_example_robot_data():
                                    tip_frame="j2s6s200_end_effector")
     assert robot.n == 6
     assert robot.joint_names == tuple(f"j2s6s200_joint_{i}" for i in range(1, 7))
-    q = np.array([0.0, 2.9, 1.3, -2.0, 1.4, 0.0])
-    assert np.all(np.isfinite(robot.gravity(q))) and np.linalg.eigvalsh(robot.mass_matrix(q)).min() > 0
+    # the same dynamics as Pinocchio's own model of the file, with (cos, sin) for the continuous joints
+    unbounded = pin.buildModelFromUrdf(str(urdf))
+    data = unbounded.createData()
+    for q in (np.array([0.0, 2.9, 1.3, -2.0, 1.4, 0.0]), np.array([7.0, 2.5, 1.0, -8.0, 1.2, 3.5])):
+        q_full = np.concatenate([
+            [np.cos(a), np.sin(a)] if unbounded.nqs[j] == 2 else [a]
+            for j, a in zip(range(1, unbounded.njoints), q, strict=True)
+        ])
+        np.testing.assert_allclose(robot.gravity(q), pin.computeGeneralizedGravity(unbounded, data, q_full),
+                                   rtol=0, atol=1e-10)
+        M = robot.mass_matrix(q)
+        np.testing.assert_allclose(M, pin.crba(unbounded, data, q_full), rtol=0, atol=1e-10)
+        assert np.linalg.eigvalsh(M).min() > 0
 
 
 # ----------------------------------------------------------- Panda: physics
@@ -359,5 +370,14 @@ def test_contact_schedule_binds_to_panda_links(panda):
     assert "panda_link9" in str(info.value) and re.search(r"panda_link5", str(info.value))
 
 
-def test_package_exports_still_work():
-    assert ej.load_robot is load_robot and hasattr(ElasticRobot, "from_urdf")
+def test_package_exports_load_the_report_robot():
+    """The top-level load_robot and ElasticRobot.from_urdf build the report's robot (Table 1)."""
+    robot = ej.load_robot("elbow3r")
+    assert isinstance(robot, ElasticRobot) and robot.joint_names == ("joint1", "joint2", "joint3")
+    np.testing.assert_array_equal(robot.motor_inertia, [0.45, 0.3037, 0.1199])
+    np.testing.assert_array_equal(robot.joint_stiffness, [9000.0] * 3)
+    same = ej.ElasticRobot.from_urdf(ROBOTS / "elbow3r.urdf")  # the sidecar beside it
+    q = np.array([np.pi / 2, -0.8230, 1.9823])
+    np.testing.assert_array_equal(same.mass_matrix(q), robot.mass_matrix(q))
+    # the tool tip of Table 1's lengths: the start point of eq. 15, (0, 0.5, 0.5) m
+    np.testing.assert_allclose(robot.point_position(q), [0.0, 0.5, 0.5], atol=2e-4)

@@ -112,7 +112,7 @@ def test_broadcast_to_n_joints():
     np.testing.assert_array_equal(g.viscous, [0.1, 0.2, 0.3])
     assert g.smoothing_velocity == 0.02
     # coefficients are read-only copies
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         f.coefficient[0] = 1.0
 
 

@@ -18,7 +18,7 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
-from elasticjoint import CoulombViscousFriction, SemiImplicitEuler, State, simulate
+from elasticjoint import CoulombViscousFriction, ParameterError, SemiImplicitEuler, State, simulate
 from elasticjoint.contacts import ContactSchedule, PointForce, PointForceTorque, report_contacts
 from elasticjoint.integrator import StormerVerlet, make_integrator
 from elasticjoint.result import _csv_text
@@ -80,7 +80,22 @@ def test_advance_equals_repeated_steps_of_one_period(elbow_viscous, cls):
                 b.step(TAU, ext(k * 1e-3 + i * 1e-4, b.q))
     if cls is SemiImplicitEuler:
         np.testing.assert_allclose(a.buffer, b.buffer, rtol=0, atol=1e-12)
-    assert np.all(np.isfinite(a.buffer))
+    # the state-dependent external torque is evaluated within advance: the method keeps its order
+    # (Euler 1, Verlet 2) against a run at h = 2e-6 s, so the force is not held over the period
+
+    def run(h: float) -> np.ndarray:
+        integ = cls(elbow_viscous, h)
+        integ.set_state(STATE)
+        for k in range(20):
+            integ.advance(TAU, round(1e-3 / h), ext, k * 1e-3)
+        return integ.buffer.copy()
+
+    ref = run(2e-6)
+    errors = [np.abs(run(h) - ref).max() for h in (1e-4, 5e-5)]
+    np.testing.assert_allclose(run(1e-4), a.buffer, rtol=0, atol=1e-12)
+    order = 1 if cls is SemiImplicitEuler else 2
+    assert 0.8 * 2**order < errors[0] / errors[1] < 1.2 * 2**order, errors
+    assert np.abs(a.buffer - ref).max() < 0.01 < np.abs(ref - np.concatenate([STATE.q, STATE.theta, STATE.dq, STATE.dtheta])).max()
 
 
 def test_odd_substeps_land_in_the_buffer(elbow):
@@ -121,8 +136,10 @@ def test_verlet_stays_second_order_through_a_contact_switching_on(make_robot):
 
 
 def test_make_integrator_names():
-    with pytest.raises(Exception, match="integrator"):
+    with pytest.raises(ParameterError, match="integrator") as info:
         make_integrator("rk4", None, 1e-4)
+    assert (info.value.name, info.value.value) == ("integrator", "rk4")
+    assert "euler" in str(info.value) and "verlet" in str(info.value)  # says which names exist
 
 
 def test_point_force_torque_is_the_bound_schedule_bit_for_bit(elbow, rng):

@@ -77,7 +77,7 @@ def test_joint_trajectory_rests_at_every_waypoint(law):
     for lo, hi in ((s.q, s.dq), (s.dq, s.ddq), (s.ddq, s.d3q), (s.d3q, s.d4q)):
         np.testing.assert_allclose((lo[1] - lo[2]) / 2e-6, hi[0], rtol=1e-5, atol=1e-6)
     # arrays are read-only
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         tr.q[0, 0] = 1.0
 
 

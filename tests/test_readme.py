@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 README = Path(__file__).parents[1] / "README.md"
 
@@ -21,8 +22,13 @@ def test_readme_examples_run(tmp_path, monkeypatch):
     namespace: dict = {}
     exec(compile(blocks[0], "README.md[api]", "exec"), namespace)
     run = namespace["run"]
-    assert (tmp_path / "run.csv").is_file()
     assert run.t[-1] == 2.0
+    log = pd.read_csv(tmp_path / "run.csv")  # the log written: one row per sample, the run's columns
+    assert len(log) == run.t.size == 2001
+    assert list(log.columns[:4]) == ["t", "q_1", "q_2", "q_3"] and {"energy", "sigma"} <= set(log.columns)
+    np.testing.assert_allclose(log["t"], run.t, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(log["sigma"], run.signals["sigma"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(log["q_2"], run.q[:, 1], rtol=1e-9, atol=1e-12)
     # the 5 Nm push from t = 1 s is seen by the energy residual, nothing before it
     sigma = run.signals["sigma"]
     assert np.abs(sigma[run.t < 1.0]).max() < 0.05

@@ -152,7 +152,7 @@ def test_robot_dimensions_and_names(elbow: ElasticRobot):
     np.testing.assert_array_equal(elbow.joint_damping, [0.0, 0.0, 0.0])
     np.testing.assert_array_equal(elbow.gravity_vector, [0.0, 0.0, -9.81])
     # parameters are read-only
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         elbow.motor_inertia[0] = 1.0
 
 

@@ -204,9 +204,9 @@ def test_result_arrays_read_only(pd_run):
     res, _, _ = pd_run
     for name in ("t", *GROUPS, "energy"):
         arr = getattr(res, name)
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match="read-only"):
             arr[0] = 1.0
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         res.signals["probe"][0] = 1.0
 
 

@@ -215,9 +215,9 @@ def test_read_only(traj: JointTrajectory) -> None:
     for name in ("t", "q", "dq", "ddq", "d3q", "d4q"):
         arr = getattr(traj, name)
         assert not arr.flags.writeable
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match="read-only"):
             arr[0] = 1.0
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="read-only"):
         traj.at(1.0)[0][0] = 1.0
     low = report_joint_trajectory(GRID[:3])
     assert low.d3q is None and low.d4q is None and low.order == 2

@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 import umsgpack
 
-from elasticjoint import LogFormatError, load_robot, simulate, viz
+from elasticjoint import LogFormatError, ParameterError, load_robot, simulate, viz
 from elasticjoint.cli import main as cli_main
 from elasticjoint.experiments import SCENARIOS, run_scenario
 from elasticjoint.monitors import EnergyResidual
@@ -69,6 +69,15 @@ def moving(keys):
 
 
 # ------------------------------------------------------------------------ the page
+
+
+def assert_replay_page(path: Path, robot: str) -> None:
+    """A written replay: one self-contained MeshCat page titled with the robot, of a replay's size."""
+    text = path.read_text()
+    assert text.lstrip().startswith("<!DOCTYPE html>") and "new MeshCat.Viewer(" in text
+    title = re.search(r"<title>elasticjoint replay: (.*)</title>", text)
+    assert title is not None and title.group(1).endswith(f"({robot})"), title
+    assert 0.3e6 < len(text) < 3e6
 
 
 def test_replay_is_one_self_contained_page(replay):
@@ -234,7 +243,7 @@ def test_cli_replay_of_a_parquet_log(logs, parquet_log, tmp_path, capsys):
     # the Parquet log names its robot and its scenario's title
     text = (tmp_path / "parquet.html").read_text()
     assert "<title>elasticjoint replay: Ideal conditions (elbow3r)</title>" in text
-    assert viz.replay_command(parquet_log, tmp_path / "p.html", robot="panda").is_file()
+    assert_replay_page(viz.replay_command(parquet_log, tmp_path / "p.html", robot="panda"), "elbow3r")
 
 
 @pytest.mark.parametrize(
@@ -268,7 +277,7 @@ def test_python_m_viz_replay(logs, tmp_path):
         timeout=120,
     )
     assert proc.returncode == 0, proc.stderr
-    assert out.is_file()
+    assert_replay_page(out, "elbow3r")
 
 
 def test_result_without_scenario_columns(tmp_path):
@@ -315,7 +324,7 @@ def test_log_with_missing_columns(logs, tmp_path, drop, missing):
     assert err.value.missing == (missing or ["collision"])
     assert not (tmp_path / "bad.html").exists()
     if drop == ["collision"]:  # with a threshold the log is fine
-        assert viz.replay_command(bad, tmp_path / "ok.html", threshold=2.0).is_file()
+        assert_replay_page(viz.replay_command(bad, tmp_path / "ok.html", threshold=2.0), "elbow3r")
 
 
 def test_log_for_a_robot_with_other_joints(logs, tmp_path, capsys):
@@ -338,7 +347,7 @@ def test_log_for_a_robot_with_other_joints(logs, tmp_path, capsys):
     assert cli_main(["replay", str(seven), "--html", str(tmp_path / "s.html")]) == 2
     assert "has 3 joints" in capsys.readouterr().err
     # an NPZ log names its robot: that wins over --robot
-    assert viz.replay_command(npz, tmp_path / "n.html", robot="panda").is_file()
+    assert_replay_page(viz.replay_command(npz, tmp_path / "n.html", robot="panda"), "elbow3r")
 
 
 def test_unreadable_logs(tmp_path):
@@ -411,8 +420,9 @@ def test_play_into_a_given_visualizer(run):
     matrix = np.array(umsgpack.unpackb(node.transform)["matrix"]).reshape(4, 4).T
     expect = load_robot("elbow3r").point_position(run.result.q[-1], "link3", (0.2, 0.0, 0.0))
     np.testing.assert_allclose(matrix[:3, 3], expect, atol=1e-5)
-    with pytest.raises(Exception, match="speed"):
+    with pytest.raises(ParameterError, match="speed") as info:
         viz.play(run, speed=0.0, vis=vis)
+    assert (info.value.name, info.value.value) == ("speed", 0.0)
 
 
 def test_play_starts_meshcat_on_localhost(run, tmp_path):
