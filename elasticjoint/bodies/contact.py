@@ -322,7 +322,7 @@ class BodyContact:
 
     def _point_jacobian(self, joint: int, p: np.ndarray) -> np.ndarray:
         """Positional Jacobian (3, n) of the world point ``p`` moving with ``joint`` (joint Jacobians computed)."""
-        J6 = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
+        J6 = pin.getJointJacobian(self.model, self.data, joint, pin.LOCAL_WORLD_ALIGNED).reshape(6, self.model.nv)
         rx, ry, rz = p - self.data.oMi[joint].translation
         lin, ang = J6[:3], J6[3:]
         # v_p = v_o + w x r = J_lin q' - [r]x J_ang q'
@@ -391,7 +391,7 @@ class BodyContact:
         q = np.asarray(q, dtype=float)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateGeometryPlacements(self.model, self.data, self.geometry, self.gdata)
-        minv = pin.computeMinverse(self.model, self.data, q)
+        minv = pin.computeMinverse(self.model, self.data, q).reshape(self.model.nv, self.model.nv)
         minv = np.triu(minv) + np.triu(minv, 1).T
         best = math.inf
         for j, obs in enumerate(self.obstacles):
@@ -430,7 +430,7 @@ class BodyContact:
     def _onset_check(self, j: int, a: int, p: np.ndarray, n: np.ndarray, q: np.ndarray, t: float,
                      rate: float) -> None:
         """At the onset of a contact: record it, and check the step rule at the actual point and step."""
-        minv = pin.computeMinverse(self.model, self.data, q)
+        minv = pin.computeMinverse(self.model, self.data, q).reshape(self.model.nv, self.model.nv)
         minv = np.triu(minv) + np.triu(minv, 1).T
         J = self._point_jacobian(self._joints[a], p)
         if self.onset[j] is None:

@@ -151,9 +151,9 @@ def body_scenarios() -> dict[str, BodyScenario]:
             "ur5-hand-clamp", "UR5: the flange presses a hand against a table", "ur5", 4.0,
             _hand((0.487, 0.109, 0.315)),
             (_table((0.487, 0.109, 0.28)),),
-            waypoints=((ur5_tool, (0.487, 0.109, 0.40), (0.487, 0.109, 0.30)), (0.3, 1.0, 3.5)),
+            waypoints=((ur5_tool, (0.487, 0.109, 0.40), (0.487, 0.109, 0.27)), (0.3, 1.0, 3.5)),
             q_init=(0.0, -1.57, 1.57, -1.57, -1.57, 0.0),
-            bandwidth=20.0,
+            bandwidth=40.0,
         ),
     )
     return {s.name: s for s in presets}
