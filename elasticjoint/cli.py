@@ -37,7 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         metavar="NAME",
         help="case to run (repeatable): ideal, encoder-noise, torque-noise, no-friction-model, "
-        "friction-sweep (or one of friction-sweep-0.8/2/5/10), all (default)",
+        "friction-sweep (or one of friction-sweep-0.8/2/5/10), all (default: the report's 8 cases), "
+        "body-contact (compliant human-body contacts with each reaction; not part of all)",
     )
     rep.add_argument("--out", type=Path, default=Path("out"), help="output directory (default: out)")
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -89,13 +90,18 @@ def reproduce(
     """
     from .experiments import PHASES, expand_cases
 
-    names = expand_cases(cases or ["all"])
+    requested = list(cases or ["all"])
+    body = BODY_CONTACT_CASE in requested
+    requested = [c for c in requested if c != BODY_CONTACT_CASE]
+    names = expand_cases(requested) if requested or not body else []
     if jobs is not None and (not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1):
         raise ParameterError("jobs", jobs, "must be a whole number of processes >= 1")
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     groups = _case_groups(names, jobs or (1 if view else min(2, os.cpu_count() or 1)))
-    if len(groups) == 1:
+    if not names:
+        summaries, written = {}, []
+    elif len(groups) == 1:
         summaries, written = _reproduce_group(names, out, figures, npz, progress, view, speed)
     else:
         import multiprocessing
@@ -134,12 +140,54 @@ def reproduce(
         "figures": written,
         "cases": {name: summaries[name] for name in names},
     }
+    if body:
+        rows, files = _reproduce_body_contact(out, figures, progress)
+        summary["cases_run"] = [*names, BODY_CONTACT_CASE]
+        summary["body_contact"] = rows
+        summary["figures"] = [*written, *files]
+        summary["wall_time_total"] = time.perf_counter() - started
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
     if doc is not None:
         from .reproduction import write_reproduction
 
         write_reproduction(summary, doc)
     return summary
+
+
+#: The case name of the compliant-body experiments (not part of ``all``).
+BODY_CONTACT_CASE = "body-contact"
+
+
+def _reproduce_body_contact(out: Path, figures: bool, progress: bool) -> tuple[list[dict[str, Any]], list[str]]:
+    """Run the body-contact scenarios with each reaction; write logs, replays, figures and the table.
+
+    Everything goes to ``out/body-contact/``: one CSV log and one HTML replay per
+    scenario and reaction, the two figures and ``body_contact.md`` (the table).
+    Returns the ``"body_contact"`` rows and the figure files (relative to ``out``).
+    """
+    from .bodies.outputs import body_contact_table, write_body_figures, write_body_replay
+    from .bodies.scenarios import run_body_scenarios
+
+    folder = out / BODY_CONTACT_CASE
+    folder.mkdir(parents=True, exist_ok=True)
+    runs = run_body_scenarios(progress=progress)
+    rows = [r.row() for r in runs]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(runs), desc="body-contact logs and replays", unit="run")
+    for r in runs:
+        stem = f"{r.scenario.name}-{r.reaction}"
+        r.result.to_csv(folder / f"{stem}.csv")
+        write_body_replay(r, folder / f"{stem}.html")
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    (folder / "body_contact.md").write_text(body_contact_table(rows))
+    files = [str(p.relative_to(out)) for p in write_body_figures(runs, folder)] if figures else []
+    return rows, files
 
 
 def _case_groups(names: list[str], jobs: int) -> list[list[str]]:
@@ -232,6 +280,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 speed=args.speed,
                 jobs=args.jobs,
             )
+            for row in summary.get("body_contact", []):
+                print(
+                    f"{row['scenario']:<20} {row['reaction']:<7} peak {row['peak_force']:8.1f} N "
+                    f"(limit {row['permissible_force']:.0f} N) {row['classified_as']}"
+                )
             for name, case in summary["cases"].items():
                 momentum = case.get("momentum", {}).get("contacts_detected_count", "-")
                 print(

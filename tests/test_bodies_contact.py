@@ -9,7 +9,16 @@ import pinocchio as pin
 import pytest
 
 from elasticjoint import ParameterError, load_robot, simulate
-from elasticjoint.bodies import BODY_REGIONS, BodyContact, Box, Capsule, ContactLog, Obstacle, Sphere, body_region
+from elasticjoint.bodies import (
+    BODY_REGIONS,
+    BodyContact,
+    Box,
+    Capsule,
+    ContactLog,
+    Obstacle,
+    Sphere,
+    body_region,
+)
 
 
 @pytest.fixture(scope="module")

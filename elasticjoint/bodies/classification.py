@@ -23,8 +23,9 @@ The rules (:class:`ClassificationRules` holds their numbers):
    quasi-static for quasi-static and clamping contacts), *light* otherwise.
 3. **Repetition.** *Repetitive* if there are at least ``repetitive_count`` episodes.
 4. **Intent.** *Intended* if the isolated link is the tool's (the last link)
-   and the onset is slow: the identified force rises by less than
-   ``intended_onset_rate`` over the first ``onset_window`` of the episode;
+   and the onset is slow: the identified force rises (from the sample before
+   the episode) by less than ``intended_onset_rate`` times ``onset_window``
+   over the first ``onset_window`` of the episode;
    *accidental* otherwise (a fast onset, or anywhere else on the arm).
 """
 
@@ -195,7 +196,8 @@ def event_features(
     tt, ff, ss = t[a : b + 1], force[a : b + 1], speed[a : b + 1]
     k_peak = a + int(np.argmax(ff))
     window = tt <= tt[0] + rules.onset_window
-    onset = float((np.max(ff[window]) - ff[0]) / rules.onset_window)
+    before = float(force[a - 1]) if a > 0 else 0.0  # the force just before the episode (0: not detected)
+    onset = float((np.max(ff[window]) - before) / rules.onset_window)
     still = ss < rules.still_speed
     iso = isolate_series(r[k_peak : k_peak + 1], eps)
     return EventFeatures(

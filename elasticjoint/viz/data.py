@@ -32,6 +32,9 @@ class ReplayData:
         contacts: label -> (points [m] (N, 3), forces [N] (N, 3)).
         robot_name: the robot the log names, or None.
         title: a line for the page title.
+        bodies: obstacles drawn with the robot: (name, shape, colour, world poses (N, 4, 4)),
+            the shape a :mod:`elasticjoint.bodies.obstacle` shape.
+        labels: text shown above the robot -> the intervals [s] where it is shown (a reaction's state).
     """
 
     t: np.ndarray
@@ -44,6 +47,8 @@ class ReplayData:
     contacts: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     robot_name: str | None = None
     title: str = "run"
+    bodies: list[tuple[str, Any, int, np.ndarray]] = field(default_factory=list)
+    labels: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -289,6 +294,8 @@ def _resolve_robot(robot: Any, meta: Mapping[str, Any]) -> Any:
 
 
 def _prepare(source: Any, robot: Any, threshold: float | None) -> tuple[ReplayData, Any]:
+    if isinstance(source, ReplayData):  # already what a replay draws
+        return source, _resolve_robot(robot if robot is not None else source.robot_name, {})
     read = _columns_of(source)
     robot_obj = _resolve_robot(robot, read[1])
     data = _replay_data(read, robot_obj.n, threshold, robot_obj.name)

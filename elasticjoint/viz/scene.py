@@ -14,6 +14,7 @@ from .common import (
     _FORCES,
     _HUD,
     _ROBOT,
+    _ROOT,
     _TIP,
     DESIRED_COLOR,
     FORCE_COLOR,
@@ -259,6 +260,24 @@ class _Scene(_SceneView):
             _set_raw(vis, base + "/tail/label", _text_sprite(lab, 0.13 * self.robot_size))
             vis[base + "/tail/label"].set_transform(_homogeneous(p=(0.0, -0.035 * self.robot_size, 0.0)))
 
+        # obstacles (bodies, a table), their pose animated; text labels (a reaction's state)
+        for name, shape, color, _ in self.data.bodies:
+            mat = mg.MeshLambertMaterial(color=color, opacity=0.85, transparent=True)
+            base = f"{_ROOT}/bodies/{name}"
+            kind = type(shape).__name__
+            if kind == "Sphere":
+                vis[base + "/shape"].set_object(mg.Sphere(shape.radius), mat)
+            elif kind == "Box":
+                vis[base + "/shape"].set_object(mg.Box(list(shape.size)), mat)
+            else:  # a capsule along its local z: a cylinder (meshcat's axis is y) and two caps
+                vis[base + "/shape"].set_object(mg.Cylinder(shape.length, shape.radius), mat)
+                vis[base + "/shape"].set_transform(_homogeneous(np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])))
+                for sign in (-1.0, 1.0):
+                    vis[f"{base}/cap{int(sign)}"].set_object(mg.Sphere(shape.radius), mat)
+                    vis[f"{base}/cap{int(sign)}"].set_transform(_homogeneous(p=(0.0, 0.0, 0.5 * sign * shape.length)))
+        for i, text in enumerate(self.data.labels):
+            _set_raw(vis, f"{_ROOT}/labels/{i}", _text_sprite(text, 0.12 * self.robot_size))
+            vis[f"{_ROOT}/labels/{i}"].set_transform(_homogeneous(p=(0.0, 0.0, 0.9 * self.robot_size)))
         self._hud(vis)
         self.apply_frame(vis, 0, {})
 
@@ -280,6 +299,8 @@ class _Scene(_SceneView):
             out[base] = _NodeState(_homogeneous(R, p[k]), (shrink, shrink, shrink))
             out[base + "/shaft"] = _NodeState(_homogeneous(p=(0.0, -length, 0.0)), (1.0, shaft, 1.0))
             out[base + "/tail"] = _NodeState(_homogeneous(p=(0.0, -length, 0.0)))
+        for name, _, _, poses in self.data.bodies:
+            out[f"{_ROOT}/bodies/{name}"] = _NodeState(poses[self.idx[k]])
         if self.gauge is not None:
             i0 = self.idx[k - 1] + 1 if k > 0 else 0
             i1 = self.idx[k] + 1
@@ -294,6 +315,8 @@ class _Scene(_SceneView):
         end = float(self.data.t[-1]) + 1.0
         for lab, iv in self.force_intervals.items():
             out[f"{_FORCES}/{lab}"] = (False, iv)
+        for i, iv in enumerate(self.data.labels.values()):
+            out[f"{_ROOT}/labels/{i}"] = (False, list(iv))
         out[self.hud_on] = (False, self.detections)
         out[self.hud_off] = (True, self.detections)
         for k, (t_on, _) in enumerate(self.trace_chunks):
