@@ -7,7 +7,9 @@ robot -> integrator -> sensors -> controller and monitors -> detector -> result.
 from __future__ import annotations
 
 from .errors import (
+    CalibrationError,
     ElasticJointError,
+    LogError,
     LogFormatError,
     MeasurementError,
     ModelError,
@@ -27,6 +29,8 @@ __all__ = [
     "__version__",
     "ElasticJointError",
     "LogFormatError",
+    "LogError",
+    "CalibrationError",
     "MeasurementError",
     "ModelError",
     "ParameterError",

@@ -18,6 +18,8 @@ __all__ = [
     "SimulationError",
     "ScheduleError",
     "LogFormatError",
+    "LogError",
+    "CalibrationError",
 ]
 
 
@@ -100,3 +102,36 @@ class LogFormatError(ElasticJointError, ValueError):
     def __init__(self, message: str, missing: Any = None) -> None:
         super().__init__(message)
         self.missing = missing
+
+
+class LogError(ElasticJointError, ValueError):
+    """A robot log cannot be read as asked (missing columns, time going backwards, wrong joint count).
+
+    Attributes:
+        path: the log file.
+        row: the data row at fault (1 = the first row after the header), or None.
+        column: the column at fault, or None.
+    """
+
+    def __init__(self, message: str, path: Any = None, *, row: int | None = None, column: str | None = None) -> None:
+        where = [str(path)] if path is not None else []
+        if row is not None:
+            where.append(f"row {row}")
+        if column is not None:
+            where.append(f"column {column!r}")
+        super().__init__(f"{', '.join(where)}: {message}" if where else message)
+        self.path = path
+        self.row = row
+        self.column = column
+
+
+class CalibrationError(ElasticJointError, ValueError):
+    """The data cannot support what was asked of it (an identification or a threshold).
+
+    Attributes:
+        value: the value that was refused (a rate, a window, a parameter).
+    """
+
+    def __init__(self, message: str, value: Any = None) -> None:
+        super().__init__(message)
+        self.value = value

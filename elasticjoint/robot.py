@@ -177,7 +177,7 @@ class ElasticRobot:
         joint_stiffness: ArrayLike = _UNSET,
         joint_damping: ArrayLike = _UNSET,
         motor_friction: FrictionModel | float | None = _UNSET,
-        link_friction: FrictionModel | float | None = None,
+        link_friction: FrictionModel | float | None = _UNSET,
         gravity: ArrayLike = _UNSET,
         locked_joints: Mapping[str, float] | None = None,
         tip_frame: str | None = None,
@@ -209,7 +209,8 @@ class ElasticRobot:
             motor_friction: a :class:`~elasticjoint.friction.FrictionModel`, or a
                 number ``D_v`` [Nms/rad] for viscous friction, or None (no
                 friction). Default: the sidecar's ``viscous``/``coulomb``, else none.
-            link_friction: the same, on the link side (default: none).
+            link_friction: the same, on the link side. Default: the sidecar's
+                ``link_viscous``/``link_coulomb``, else none.
             gravity: gravity acceleration in the world frame [m/s^2]. Default:
                 the sidecar's, else (0, 0, -9.81).
             locked_joints: URDF joints to fix (name -> position [rad or m]), e.g. a
@@ -301,12 +302,17 @@ class ElasticRobot:
                 joint_damping = arrays["damping"]
             if motor_friction is _UNSET:
                 motor_friction = _sidecar_friction(arrays)
+            if link_friction is _UNSET:
+                link_friction = _sidecar_friction(arrays, prefix="link_")
+            _apply_inertial(model, side)
             if tip_frame is None:
                 tip_frame = side.tip_frame
         if joint_damping is _UNSET:
             joint_damping = 0.0
         if motor_friction is _UNSET:
             motor_friction = None
+        if link_friction is _UNSET:
+            link_friction = None
         return cls(
             model,
             motor_inertia=motor_inertia,
@@ -689,11 +695,34 @@ def load_robot(name: str | Path, **overrides: Any) -> ElasticRobot:
     return ElasticRobot.from_urdf(desc.urdf_path, **kwargs)
 
 
-def _sidecar_friction(arrays: Mapping[str, np.ndarray]) -> FrictionModel:
+def _sidecar_friction(arrays: Mapping[str, np.ndarray], prefix: str = "") -> FrictionModel:
+    """The sidecar's motor friction (``viscous``, ``coulomb``) or link friction (``link_...``)."""
     from .friction import CoulombViscousFriction
 
-    if np.any(arrays["coulomb"] > 0.0):
-        return CoulombViscousFriction(
-            arrays["coulomb"], arrays["viscous"], float(np.max(arrays["coulomb_velocity"]))
-        )
-    return ViscousFriction(arrays["viscous"])
+    coulomb, viscous = arrays[f"{prefix}coulomb"], arrays[f"{prefix}viscous"]
+    if np.any(coulomb > 0.0):
+        return CoulombViscousFriction(coulomb, viscous, float(np.max(arrays["coulomb_velocity"])))
+    if prefix and not np.any(viscous > 0.0):
+        return NoFriction()
+    return ViscousFriction(viscous)
+
+
+def _apply_inertial(model: pin.Model, side: Any) -> None:
+    """Write the sidecar's ``[inertia.<joint>]`` bodies and its ``[payload]`` into ``model``."""
+    for jname, body in side.inertia.items():
+        if not model.existJointName(jname):
+            raise ModelError(
+                f"{side.path}: [inertia.{jname}] names no joint of the model; joints: {list(model.names[1:])}",
+                side.path,
+            )
+        ixx, ixy, ixz, iyy, iyz, izz = body.inertia
+        rot = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        model.inertias[model.getJointId(jname)] = pin.Inertia(body.mass, np.array(body.com), rot)
+    payload = side.payload
+    if payload is not None and payload.mass > 0.0:
+        if not model.existFrame(payload.frame):
+            raise ModelError(f"{side.path}: [payload] frame {payload.frame!r} is not in the model", side.path)
+        frame = model.frames[model.getFrameId(payload.frame)]
+        point = pin.Inertia(payload.mass, np.array(payload.com), np.zeros((3, 3)))
+        jid = frame.parentJoint
+        model.inertias[jid] = model.inertias[jid] + frame.placement.act(point)

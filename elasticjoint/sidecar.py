@@ -22,6 +22,20 @@ by joint name::
     viscous = 0.8            # motor viscous friction [Nms/rad]           (>= 0)
     coulomb = 0.0            # motor Coulomb friction [Nm]                (>= 0)
     coulomb_velocity = 0.01  # smoothing velocity of the Coulomb term [rad/s] (> 0)
+    link_viscous = 0.0       # link-side viscous friction [Nms/rad]      (>= 0)
+    link_coulomb = 0.0       # link-side Coulomb friction [Nm]           (>= 0)
+
+    [inertia.joint3]                 # optional: replaces the URDF's inertial parameters
+    mass = 2.1                       # of the body joint3 moves [kg] (> 0)
+    com = [0.0, 0.03, 0.13]          # centre of mass in the joint's frame [m]
+    inertia = [0.02, 0.0, 0.0, 0.02, 0.004, 0.008]  # ixx ixy ixz iyy iyz izz about the com [kg m^2]
+
+    [payload]                        # optional: a point mass fixed to a frame
+    frame = "tool0"
+    mass = 0.8                       # [kg] (>= 0)
+    com = [0.0, 0.0, 0.05]           # in the frame's axes [m]
+
+    [calibration]                    # optional, free-form: how the file was identified
 
 ``motor_inertia`` and ``stiffness`` are required for every joint (from its
 table or from ``[defaults]``); ``damping``, ``viscous`` and ``coulomb``
@@ -73,6 +87,8 @@ __all__ = [
     "DEFAULT_GRAVITY",
     "PARAMETER_NAMES",
     "JointElasticParameters",
+    "BodyInertia",
+    "Payload",
     "Sidecar",
     "load_sidecar",
 ]
@@ -91,12 +107,16 @@ _SPEC: dict[str, tuple[bool, bool, float]] = {
     "viscous": (False, False, 0.0),
     "coulomb": (False, False, 0.0),
     "coulomb_velocity": (False, True, DEFAULT_COULOMB_VELOCITY),
+    "link_viscous": (False, False, 0.0),
+    "link_coulomb": (False, False, 0.0),
 }
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(_SPEC)
 """The per-joint keys, in the order of :meth:`Sidecar.arrays`."""
 
-_TOP_KEYS = ("robot", "defaults", "joints")
+_TOP_KEYS = ("robot", "defaults", "joints", "inertia", "payload", "calibration")
+_INERTIA_KEYS = ("mass", "com", "inertia")
+_PAYLOAD_KEYS = ("frame", "mass", "com")
 _ROBOT_KEYS = ("urdf", "tip_frame", "base_frame", "gravity", "locked")
 
 
@@ -137,6 +157,9 @@ class JointElasticParameters:
         coulomb: motor-side Coulomb friction [Nm], >= 0.
         coulomb_velocity: smoothing velocity of the Coulomb term (e.g.
             ``coulomb * tanh(dtheta / coulomb_velocity)``) [rad/s], > 0.
+        link_viscous: link-side viscous friction [Nms/rad], >= 0.
+        link_coulomb: link-side Coulomb friction [Nm], >= 0 (smoothed with
+            ``coulomb_velocity``).
     """
 
     motor_inertia: float
@@ -145,11 +168,44 @@ class JointElasticParameters:
     viscous: float = 0.0
     coulomb: float = 0.0
     coulomb_velocity: float = DEFAULT_COULOMB_VELOCITY
+    link_viscous: float = 0.0
+    link_coulomb: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             object.__setattr__(self, f.name, _check_parameter(f.name, f.name, value, None))
+
+
+@dataclass(frozen=True)
+class BodyInertia:
+    """Inertial parameters of the rigid body one joint moves (every link fixed to it).
+
+    Attributes:
+        mass: [kg], > 0.
+        com: centre of mass in the joint's frame [m].
+        inertia: ``(ixx, ixy, ixz, iyy, iyz, izz)`` about the centre of mass,
+            in the joint frame's axes [kg m^2].
+    """
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A point mass fixed to a frame (a tool or a grasped object).
+
+    Attributes:
+        frame: the frame it is fixed to.
+        mass: [kg], >= 0.
+        com: its position in the frame's axes [m].
+    """
+
+    frame: str
+    mass: float
+    com: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -166,6 +222,10 @@ class Sidecar:
         joints: joint name -> parameters, for the joints the file lists (with
             ``[defaults]`` merged in), in file order.
         defaults: the ``[defaults]`` values (possibly partial).
+        inertia: joint name -> :class:`BodyInertia` replacing the URDF's
+            inertial parameters of the body that joint moves.
+        payload: a point mass at a frame, or None.
+        calibration: the free-form ``[calibration]`` table (how it was identified).
     """
 
     path: Path | None
@@ -176,8 +236,13 @@ class Sidecar:
     locked: Mapping[str, float] = field(hash=False)
     joints: Mapping[str, JointElasticParameters] = field(hash=False)
     defaults: Mapping[str, float] = field(hash=False, default_factory=dict)
+    inertia: Mapping[str, BodyInertia] = field(hash=False, default_factory=dict)
+    payload: Payload | None = None
+    calibration: Mapping[str, Any] = field(hash=False, default_factory=dict)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "inertia", MappingProxyType(dict(self.inertia)))
+        object.__setattr__(self, "calibration", MappingProxyType(dict(self.calibration)))
         object.__setattr__(self, "locked", MappingProxyType(dict(self.locked)))
         object.__setattr__(self, "joints", MappingProxyType(dict(self.joints)))
         object.__setattr__(self, "defaults", MappingProxyType(dict(self.defaults)))
@@ -279,6 +344,12 @@ def _joint_values(prefix: str, table: Mapping[str, Any], source: Any) -> dict[st
     return {k: _check_parameter(f"{prefix}{k}", k, v, source) for k, v in table.items()}
 
 
+def _numbers(name: str, value: Any, count: int, source: Any) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != count:
+        raise ParameterError(name, value, f"must be a list of {count} numbers{_where(source)}")
+    return tuple(_number(f"{name}[{i}]", v, source) for i, v in enumerate(value))
+
+
 def _string(name: str, value: Any, source: Any) -> str:
     if not isinstance(value, str) or not value:
         raise ParameterError(name, value, f"must be a non-empty string{_where(source)}")
@@ -348,6 +419,34 @@ def load_sidecar(path: str | Path) -> Sidecar:
             )
         joints[jname] = JointElasticParameters(**values)
 
+    inertia: dict[str, BodyInertia] = {}
+    for jname, it in _table("inertia", data.get("inertia", {}), src).items():
+        prefix = f"inertia.{jname}."
+        it = _table(f"inertia.{jname}", it, src)
+        _reject_unknown(prefix, it, _INERTIA_KEYS, src)
+        for key in _INERTIA_KEYS:
+            if key not in it:
+                raise ParameterError(f"{prefix}{key}", None, f"missing{_where(src)}")
+        mass = _number(f"{prefix}mass", it["mass"], src)
+        if not mass > 0.0:
+            raise ParameterError(f"{prefix}mass", it["mass"], f"must be > 0{_where(src)}")
+        com = _numbers(f"{prefix}com", it["com"], 3, src)
+        inertia_values = _numbers(f"{prefix}inertia", it["inertia"], 6, src)
+        inertia[jname] = BodyInertia(mass, com, inertia_values)  # type: ignore[arg-type]
+
+    payload: Payload | None = None
+    if "payload" in data:
+        pt = _table("payload", data["payload"], src)
+        _reject_unknown("payload.", pt, _PAYLOAD_KEYS, src)
+        for key in _PAYLOAD_KEYS:
+            if key not in pt:
+                raise ParameterError(f"payload.{key}", None, f"missing{_where(src)}")
+        pmass = _number("payload.mass", pt["mass"], src)
+        if pmass < 0.0:
+            raise ParameterError("payload.mass", pt["mass"], f"must be >= 0{_where(src)}")
+        payload = Payload(_string("payload.frame", pt["frame"], src), pmass, _numbers("payload.com", pt["com"], 3, src))  # type: ignore[arg-type]
+    calibration = _table("calibration", data.get("calibration", {}), src)
+
     if not joints and not defaults:
         raise ModelError(f"{p}: no [joints.<name>] tables and no [defaults]", source=src)
 
@@ -360,4 +459,7 @@ def load_sidecar(path: str | Path) -> Sidecar:
         locked=locked,
         joints=joints,
         defaults=defaults,
+        inertia=inertia,
+        payload=payload,
+        calibration=calibration,
     )

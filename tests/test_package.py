@@ -38,7 +38,7 @@ def test_import_does_not_load_meshcat_or_matplotlib():
 def test_every_error_derives_from_root():
     classes = [getattr(errors, name) for name in errors.__all__]
     assert errors.ElasticJointError in classes
-    assert len(classes) == 7
+    assert len(classes) == 9
     for cls in classes:
         assert issubclass(cls, elasticjoint.ElasticJointError), cls
         assert issubclass(cls, Exception)
@@ -50,6 +50,8 @@ def test_every_error_derives_from_root():
         errors.MeasurementError,
         errors.ScheduleError,
         errors.LogFormatError,
+        errors.LogError,
+        errors.CalibrationError,
     )
     for cls in value_errors:
         assert issubclass(cls, ValueError)
