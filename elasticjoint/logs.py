@@ -405,6 +405,7 @@ class LogReader:
                 long = dt > report.gap_limit
                 for i in np.flatnonzero(long & ~breaks):
                     report.gaps.append(LogGap(float(prev[i]), float(t[i]), int(krows[i]), "gap"))
+                report.gaps.sort(key=lambda g: g.row)
                 breaks = breaks | long
                 if last_t is None:
                     breaks[0] = True
