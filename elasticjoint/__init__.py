@@ -10,7 +10,9 @@ from __future__ import annotations
 from .contacts import ContactSchedule, PointForce
 from .control import ControlGains, MotorPDController
 from .errors import (
+    CalibrationError,
     ElasticJointError,
+    LogError,
     LogFormatError,
     MeasurementError,
     ModelError,
@@ -32,6 +34,8 @@ __all__ = [
     "__version__",
     "ElasticJointError",
     "LogFormatError",
+    "LogError",
+    "CalibrationError",
     "MeasurementError",
     "ModelError",
     "ParameterError",

@@ -18,6 +18,8 @@ __all__ = [
     "SimulationError",
     "ScheduleError",
     "LogFormatError",
+    "LogError",
+    "CalibrationError",
 ]
 
 
@@ -103,16 +105,45 @@ class LogFormatError(ElasticJointError, ValueError):
 
 
 class LogError(LogFormatError):
-    """A run log file cannot be read as one: it is missing, of an unknown kind,
-    unreadable, or lacks the columns of a log.
+    """A log file (a run's, or a real robot's) cannot be read as asked: missing, of an unknown kind,
+    unreadable, lacking columns, time going backwards, a wrong joint count.
 
     A :class:`LogFormatError`, so the handlers of bad logs catch it too.
 
     Attributes:
-        path: the file at fault.
-        missing: the names that were looked for and not found (or None).
+        path: the log file, or None.
+        row: the data row at fault (1 = the first row after the header), or None.
+        column: the column at fault, or None.
+        missing: the names that were looked for and not found, or None.
     """
 
-    def __init__(self, path: Any, reason: str, missing: Any = None) -> None:
-        super().__init__(f"{str(path)!r}: {reason}", missing)
+    def __init__(
+        self,
+        message: str,
+        path: Any = None,
+        *,
+        row: int | None = None,
+        column: str | None = None,
+        missing: Any = None,
+    ) -> None:
+        where = [repr(str(path))] if path is not None else []
+        if row is not None:
+            where.append(f"row {row}")
+        if column is not None:
+            where.append(f"column {column!r}")
+        super().__init__(f"{', '.join(where)}: {message}" if where else message, missing)
         self.path = path
+        self.row = row
+        self.column = column
+
+
+class CalibrationError(ElasticJointError, ValueError):
+    """The data cannot support what was asked of it (an identification or a threshold).
+
+    Attributes:
+        value: the value that was refused (a rate, a window, a parameter).
+    """
+
+    def __init__(self, message: str, value: Any = None) -> None:
+        super().__init__(message)
+        self.value = value

@@ -431,10 +431,7 @@ def _log_kind(path: Path) -> str:
         return "parquet"
     if name.endswith(_CSV_SUFFIXES):
         return "csv"
-    raise LogError(
-        path,
-        f"unknown log format {path.suffix or '(no suffix)'!r}: expected a .parquet, .pq or .csv file",
-    )
+    raise LogError(f"unknown log format {path.suffix or '(no suffix)'!r}: expected a .parquet, .pq or .csv file", path)
 
 
 def _existing(path: str | os.PathLike[str], format: str | None) -> tuple[Path, str]:
@@ -444,7 +441,7 @@ def _existing(path: str | os.PathLike[str], format: str | None) -> tuple[Path, s
     elif format not in ("csv", "parquet"):
         raise ParameterError("format", format, "must be 'csv', 'parquet' or None (from the suffix)")
     if not path.is_file():
-        raise LogError(path, "log file not found", missing=[str(path)])
+        raise LogError("log file not found", path, missing=[str(path)])
     return path, format
 
 
@@ -456,14 +453,12 @@ def _parse_header(metadata: Mapping[bytes, bytes] | None, path: Path) -> dict[st
     try:
         header = json.loads(raw)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise LogError(path, f"its {HEADER_KEY.decode()!r} metadata is not JSON: {exc}") from exc
+        raise LogError(f"its {HEADER_KEY.decode()!r} metadata is not JSON: {exc}", path) from exc
     if not isinstance(header, dict) or header.get("format") != LOG_FORMAT:
-        raise LogError(path, f"its {HEADER_KEY.decode()!r} metadata is not a {LOG_FORMAT!r} header")
+        raise LogError(f"its {HEADER_KEY.decode()!r} metadata is not a {LOG_FORMAT!r} header", path)
     version = header.get("version")
     if not isinstance(version, int) or not 1 <= version <= LOG_FORMAT_VERSION:
-        raise LogError(
-            path, f"its log header has version {version!r}; this version reads 1..{LOG_FORMAT_VERSION}"
-        )
+        raise LogError(f"its log header has version {version!r}; this version reads 1..{LOG_FORMAT_VERSION}", path)
     for key, kind in (
         ("robot_name", str),
         ("joint_names", list),
@@ -475,7 +470,7 @@ def _parse_header(metadata: Mapping[bytes, bytes] | None, path: Path) -> dict[st
         ("columns", list),
     ):
         if not isinstance(header.get(key), kind):
-            raise LogError(path, f"its log header's {key!r} is {header.get(key)!r}", missing=[key])
+            raise LogError(f"its log header's {key!r} is {header.get(key)!r}", path, missing=[key])
     return header
 
 
@@ -499,7 +494,7 @@ def read_log_header(path: str | os.PathLike[str]) -> dict[str, Any] | None:
     try:
         schema = pq.read_schema(path)
     except (OSError, pa.ArrowException) as exc:
-        raise LogError(path, f"is not a readable Parquet file: {exc}") from exc
+        raise LogError(f"is not a readable Parquet file: {exc}", path) from exc
     return _parse_header(schema.metadata, path)
 
 
@@ -525,7 +520,7 @@ def _csv_table(path: Path) -> pa.Table:
         types = {f.name: pa.float64() for f in first if numeric(f.type)}
         return pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(column_types=types))
     except (OSError, pa.ArrowException) as exc:
-        raise LogError(path, f"is not a readable CSV log: {exc}") from exc
+        raise LogError(f"is not a readable CSV log: {exc}", path) from exc
 
 
 def _numpy_columns(table: pa.Table, path: Path) -> dict[str, np.ndarray]:
@@ -535,7 +530,7 @@ def _numpy_columns(table: pa.Table, path: Path) -> dict[str, np.ndarray]:
     names = table.column_names
     twice = sorted({name for name in names if names.count(name) > 1})
     if twice:
-        raise LogError(path, f"has the column(s) {', '.join(twice)} more than once")
+        raise LogError(f"has the column(s) {', '.join(twice)} more than once", path)
     out: dict[str, np.ndarray] = {}
     for name, col in zip(names, table.columns, strict=True):
         kind = col.type
@@ -547,7 +542,7 @@ def _numpy_columns(table: pa.Table, path: Path) -> dict[str, np.ndarray]:
             arr = col.to_numpy()
         else:
             what = f"{kind} with empty fields" if pa.types.is_boolean(kind) else str(kind)
-            raise LogError(path, f"its column {name!r} is not numeric ({what})", missing=[])
+            raise LogError(f"its column {name!r} is not numeric ({what})", path, missing=[])
         arr.setflags(write=False)
         out[name] = arr
     return out
@@ -585,7 +580,7 @@ def read_log_columns(
     try:
         table = pq.read_table(path)
     except (OSError, pa.ArrowException) as exc:
-        raise LogError(path, f"is not a readable Parquet file: {exc}") from exc
+        raise LogError(f"is not a readable Parquet file: {exc}", path) from exc
     return _numpy_columns(table, path), _parse_header(table.schema.metadata, path)
 
 
@@ -603,14 +598,14 @@ def _result_from_columns(
 ) -> SimulationResult:
     """A result from a log's columns and its header (None: the defaults of :meth:`SimulationResult.read_csv`)."""
     if "t" not in cols:
-        raise LogError(path, "is not a run log: it has no time column t", missing=["t"])
+        raise LogError("is not a run log: it has no time column t", path, missing=["t"])
     rows = cols["t"].shape[0]
     if header is not None:
         n = len(header["joint_names"])
     else:
         q_idx = [int(m.group(1)) for c in cols if (m := re.fullmatch(r"q_([1-9]\d*)", c))]
         if not q_idx:
-            raise LogError(path, "is not a run log: it has no joint position columns q_1, q_2, ...", ["q_1"])
+            raise LogError("is not a run log: it has no joint position columns q_1, q_2, ...", path, missing=["q_1"])
         n = max(q_idx)
     groups = {g: [f"{g}_{i}" for i in range(1, n + 1)] for g in STATE_COLUMNS}
     layout: dict[str, list[dict[str, Any]]] = {"signals": [], "columns": []}
@@ -626,17 +621,15 @@ def _result_from_columns(
                 or not isinstance(entry.get("name"), str)
                 or not (width is None or (type(width) is int and width >= 1))
             ):
-                raise LogError(path, f"its log header's {key!r} has the entry {entry!r}", missing=[key])
+                raise LogError(f"its log header's {key!r} has the entry {entry!r}", path, missing=[key])
             name = entry["name"]
             wanted += [name] if width is None else [f"{name}_{i}" for i in range(1, width + 1)]
     missing = [c for c in wanted if c not in cols]
     if missing:
-        raise LogError(
-            path, f"is not a complete run log: it lacks the column(s) {', '.join(missing)}", missing
-        )
+        raise LogError(f"is not a complete run log: it lacks the column(s) {', '.join(missing)}", path, missing=missing)
     for name in numeric:
         if cols[name].dtype.kind not in "iuf":
-            raise LogError(path, f"its column {name!r} must hold numbers, not {cols[name].dtype}", missing=[])
+            raise LogError(f"its column {name!r} must hold numbers, not {cols[name].dtype}", path, missing=[])
 
     def floats(name: str) -> np.ndarray:
         arr = cols[name] if cols[name].dtype == np.float64 else cols[name].astype(np.float64)

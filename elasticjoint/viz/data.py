@@ -120,7 +120,7 @@ def _log_robot_name(path: Path) -> str | None:
 
 def _read_log(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any], str]:
     if not path.is_file():
-        raise LogError(path, "log file not found", missing=[str(path)])
+        raise LogError("log file not found", path, missing=[str(path)])
     suffix = path.suffix.lower()
     if suffix == ".npz":
         try:
