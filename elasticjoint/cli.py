@@ -45,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--npz", action="store_true", help="also write each log as NPZ")
     rep.add_argument("--doc", type=Path, metavar="PATH", help="also write the reproduction document there")
     rep.add_argument("--view", action="store_true", help="animate each run in a live Meshcat viewer")
-    rep.add_argument("--speed", type=float, default=1.0, help="live view playback speed (default 1.0)")
+    rep.add_argument("--speed", type=_positive_float, default=1.0, help="live view playback speed (default 1.0)")
     rep.add_argument("--quiet", action="store_true", help="no progress bars")
     rep.add_argument(
         "--jobs", type=int, default=None, metavar="N",
@@ -60,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("log", type=Path, help="a CSV, Parquet or NPZ log written by 'elasticjoint reproduce'")
     rpl.add_argument("--html", type=Path, required=True, help="the HTML file to write")
     rpl.add_argument("--robot", default="elbow3r", help="robot name (default: elbow3r)")
-    rpl.add_argument("--fps", type=float, default=30.0, help="animation frame rate (default 30)")
+    rpl.add_argument("--fps", type=_positive_float, default=30.0, help="animation frame rate (default 30)")
     rpl.add_argument("--threshold", type=float, default=None, help="detector threshold (default: from the log)")
 
     sub.add_parser("list", help="list the cases and the robots available")
@@ -96,7 +96,11 @@ def reproduce(
     names = expand_cases(requested) if requested or not body else []
     if jobs is not None and (not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1):
         raise ParameterError("jobs", jobs, "must be a whole number of processes >= 1")
-    out.mkdir(parents=True, exist_ok=True)
+    _check_writable_dir(out, "--out")
+    if doc is not None:
+        if doc.is_dir():
+            raise ParameterError("--doc", str(doc), "is a directory; give the path of the Markdown file to write")
+        _check_writable_dir(doc.parent, "--doc")
     started = time.perf_counter()
     groups = _case_groups(names, jobs or (1 if view else min(2, os.cpu_count() or 1)))
     if not names:
@@ -188,6 +192,29 @@ def _reproduce_body_contact(out: Path, figures: bool, progress: bool) -> tuple[l
     (folder / "body_contact.md").write_text(body_contact_table(rows))
     files = [str(p.relative_to(out)) for p in write_body_figures(runs, folder)] if figures else []
     return rows, files
+
+
+def _check_writable_dir(path: Path, option: str) -> None:
+    """Create ``path`` as a directory, or refuse before any work: ParameterError naming the option."""
+    if path.exists() and not path.is_dir():
+        raise ParameterError(option, str(path), "exists and is not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError(option, str(path), f"cannot be created: {exc.strerror or exc}") from exc
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ParameterError(option, str(path), "is not writable")
+
+
+def _positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0.0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return value
 
 
 def _case_groups(names: list[str], jobs: int) -> list[list[str]]:
@@ -307,6 +334,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             _cmd_list()
     except ElasticJointError as exc:
         print(f"elasticjoint: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a file or directory the command cannot read or write
+        where = f" {exc.filename!r}:" if getattr(exc, "filename", None) else ""
+        print(f"elasticjoint: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return 2
     return 0
 

@@ -9,6 +9,7 @@ point's positional Jacobian from Pinocchio. Forces act on the open interval
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,7 +17,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError, ParameterError, ScheduleError
+from .errors import ModelError, ParameterError, ScheduleError, SimulationError
 from .points import LinkPoint, PointSet
 from .robot import ElasticRobot
 
@@ -104,6 +105,14 @@ class ContactSchedule:
         for c in items:
             if not isinstance(c, PointForce):
                 raise ScheduleError(f"{c!r} is not a PointForce", c)
+        labels = contact_labels(items)
+        twice = sorted({lab for lab in labels if labels.count(lab) > 1})
+        if twice:
+            raise ScheduleError(
+                f"contact label(s) {', '.join(map(repr, twice))} used more than once: each contact's log "
+                "columns and summary are named by its label",
+                twice,
+            )
         object.__setattr__(self, "contacts", items)
 
     def __len__(self) -> int:
@@ -315,14 +324,33 @@ def resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque
     if isinstance(external, BoundSchedule):
         return external, active
     if callable(external):
-        if getattr(external, "uses_velocity", False):
-            return external, active
-        fn = external
-        return (lambda t, q, dq: fn(t, q)), active
+        return _checked(external, robot.n, bool(getattr(external, "uses_velocity", False))), active
     const = np.asarray(external, dtype=float)
     if const.shape != (robot.n,) or not np.all(np.isfinite(const)):
         raise ParameterError("external", external, f"must be a callable or {robot.n} finite torques [Nm]")
     return (lambda t, q, dq: const), None
+
+
+def _checked(fn: Callable[..., Any], n: int, uses_velocity: bool) -> ExternalTorque:
+    """``fn`` as ``(t, q, dq) -> tau_ext``, every value checked: n finite torques, else SimulationError."""
+    name = getattr(fn, "__qualname__", None) or type(fn).__name__
+
+    def checked(t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        value = fn(t, q, dq) if uses_velocity else fn(t, q)
+        if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
+            if math.isfinite(value.dot(value)):
+                return value
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise SimulationError(f"the external torque {name} returned {value!r}, not {n} torques [Nm]", t) from exc
+        if arr.shape != (n,):
+            raise SimulationError(f"the external torque {name} returned shape {arr.shape}, expected ({n},): {value!r}", t)
+        if not np.all(np.isfinite(arr)):
+            raise SimulationError(f"the external torque {name} returned a non-finite torque {arr!r}", t)
+        return arr
+
+    return checked
 
 
 class ContactTorques:

@@ -101,6 +101,15 @@ class MotorPDController:
         self.t0 = float(t[0])
         self.period = float(t[1] - t[0])
         self.t_end = float(t[-1])
+        # sampled motor loop: B dtheta_(k+1) = B dtheta_k - K_D T dtheta_k + ...: diverges for K_D T / B >= 2
+        ratio = self.kd * self.period / robot.motor_inertia
+        if np.any(ratio >= 2.0):
+            j = int(np.argmax(ratio))
+            raise ParameterError(
+                "kd", self.gains.kd,
+                f"K_D T / B = {ratio[j]:.3g} >= 2 on joint {robot.joint_names[j]!r} (T = {self.period:g} s): the sampled "
+                "motor loop diverges; lower K_D below 2 B / T",
+            )
         model, data = robot.model, robot.model.createData()
         inv_k = 1.0 / robot.joint_stiffness
         if feedforward == "gravity":

@@ -520,7 +520,28 @@ def _csv_table(path: Path) -> pa.Table:
         types = {f.name: pa.float64() for f in first if numeric(f.type)}
         return pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(column_types=types))
     except (OSError, pa.ArrowException) as exc:
-        raise LogError(f"is not a readable CSV log: {exc}", path) from exc
+        row = _bad_csv_row(path)
+        raise LogError(f"is not a readable CSV log: {exc}", path, row=row) from exc
+
+
+def _bad_csv_row(path: Path) -> int | None:
+    """The first data row (1-based, after the header) whose field count differs from the header's, or None."""
+    import csv
+    import gzip
+
+    opener = gzip.open if str(path).endswith(".gz") else open
+    try:
+        with opener(path, "rt", newline="") as f:
+            rows = csv.reader(f)
+            header = next(rows, None)
+            if header is None:
+                return None
+            for i, fields in enumerate(rows, start=1):
+                if len(fields) != len(header):
+                    return i
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return None
+    return None
 
 
 def _numpy_columns(table: pa.Table, path: Path) -> dict[str, np.ndarray]:

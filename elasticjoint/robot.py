@@ -13,6 +13,7 @@ motor inertia ``B``, stiffness ``K_J``, damping ``D_J`` and friction.
 
 from __future__ import annotations
 
+import inspect
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -81,7 +82,10 @@ class State:
 
     @classmethod
     def from_vector(cls, x: ArrayLike) -> State:
+        """The state from ``[q, dq, theta, dtheta]`` (4n,); ParameterError for any other length."""
         x = np.asarray(x, dtype=float)
+        if x.ndim != 1 or x.size == 0 or x.size % 4:
+            raise ParameterError("x", x.shape, "must be one vector [q, dq, theta, dtheta] of 4 n values")
         n = x.size // 4
         return cls(*(x[i * n : (i + 1) * n].copy() for i in range(4)))
 
@@ -152,6 +156,12 @@ class ElasticRobot:
     ) -> None:
         _check_joint_types(model, urdf_path)
         n = model.nv
+        if n == 0:
+            raise ModelError(
+                f"the model {model.name!r} has no moving joint: an elastic-joint robot needs at least one"
+                + (f" (URDF {str(urdf_path)!r})" if urdf_path is not None else ""),
+                urdf_path,
+            )
         self.model = model
         self.data = model.createData()
         self.name = name or model.name
@@ -695,6 +705,13 @@ def load_robot(name: str | Path, **overrides: Any) -> ElasticRobot:
             available robots), or the files do not match (see ``from_urdf``).
     """
     from .catalog import available_robots, describe_robot, example_robot_data_directory
+
+    allowed = set(inspect.signature(ElasticRobot.from_urdf).parameters) - {"path", "cls"}
+    unknown = sorted(set(overrides) - allowed)
+    if unknown:
+        raise ParameterError(
+            "load_robot", unknown, f"unknown keyword(s); the parameters of ElasticRobot.from_urdf: {sorted(allowed)}"
+        )
 
     as_path = Path(name).expanduser() if isinstance(name, (str, Path)) else None
     is_file_like = as_path is not None and (

@@ -89,6 +89,8 @@ class SensorModel:
             object.__setattr__(self, name, _ratio(name, getattr(self, name)))
         if self.velocity not in VELOCITY_SOURCES:
             raise ParameterError("velocity", self.velocity, f"must be one of {VELOCITY_SOURCES}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ParameterError("seed", self.seed, "must be an integer >= 0 (numpy.random.default_rng's seed)")
 
     @property
     def is_ideal(self) -> bool:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -395,6 +396,52 @@ class _MonitorStage:
                 self.lists[v][j].restore(stacked.snapshot(row=row))
 
 
+def _torque_range_warnings(robot: ElasticRobot, tau_m: np.ndarray) -> list[str]:
+    """Warnings for motor torques far outside the robot's range (its URDF effort limits), e.g. an unstable
+    controller: the run is not what a real robot would do."""
+    effort = np.asarray(robot.model.effortLimit, dtype=float)
+    if effort.shape != (robot.n,) or not np.any(np.isfinite(effort) & (effort > 0)):
+        return []
+    peak = np.abs(tau_m).max(axis=0) if tau_m.size else np.zeros(robot.n)
+    over = [j for j in range(robot.n) if np.isfinite(effort[j]) and effort[j] > 0 and peak[j] > 2.0 * effort[j]]
+    if not over:
+        return []
+    worst = max(over, key=lambda j: peak[j] / effort[j])
+    return [
+        f"the motor torque reached {peak[worst]:.4g} Nm on joint {robot.joint_names[worst]!r}, "
+        f"{peak[worst] / effort[worst]:.3g} times its effort limit {effort[worst]:g} Nm "
+        f"(joints over twice their limit: {', '.join(robot.joint_names[j] for j in over)}); "
+        "an unstable controller or a torque the motors cannot give"
+    ]
+
+
+def _check_spec(spec: RunSpec, variant: int | None) -> None:
+    """What can be checked before any simulation work: monitor names, the controller's reach.
+
+    Raises:
+        ParameterError: two monitors share a name (their signals would be one log column), a
+            monitor has no ``name`` or ``update``, or the controller's trajectory ends before the run.
+    """
+    who = "" if variant is None else f"variant {variant}: "
+    names: dict[str, int] = {}
+    for j, m in enumerate(spec.monitors):
+        name = getattr(m, "name", None)
+        if not isinstance(name, str) or not name or not callable(getattr(m, "update", None)):
+            raise ParameterError("monitors", m, f"{who}a monitor needs a name (str) and update(t, measurement, tau_m)")
+        if name in names:
+            raise ParameterError(
+                "monitors", name,
+                f"{who}monitors {names[name]} and {j} are both called {name!r}: their signals would share one log "
+                "column; give each its own name=",
+            )
+        names[name] = j
+    t_end = getattr(spec.controller, "t_end", None)
+    if isinstance(t_end, (int, float)) and t_end + 1e-9 < float(spec.duration):
+        raise ParameterError(
+            "duration", spec.duration, f"{who}the controller's trajectory ends at t = {t_end:g} s, before the run does"
+        )
+
+
 def _simulate_lockstep(
     specs: Sequence[RunSpec], *, progress: bool = False, threads: int | None = None
 ) -> list[SimulationResult]:
@@ -405,6 +452,8 @@ def _simulate_lockstep(
     robots = [s.robot for s in specs]
     n = first.robot.n
     constants, states = [], []
+    for v, s in enumerate(specs):
+        _check_spec(s, v if V > 1 else None)
     for s in specs:
         if s.controller is not None and s.tau_m is not None:
             raise ParameterError("tau_m", s.tau_m, "give either a controller or a constant tau_m, not both")
@@ -516,6 +565,9 @@ def _simulate_lockstep(
     t.setflags(write=False)
     out = []
     for v, res in enumerate(results):
+        notes = _torque_range_warnings(robots[v], res["tau_m"])
+        for note in notes:
+            warnings.warn(f"{robots[v].name}: {note}", RuntimeWarning, stacklevel=3)
         columns: dict[str, np.ndarray] = {}
         if limit is not None and limits[v] is not None:
             # which joints the saturation clipped at each sample (saturated_1..n): the log says where it acted
@@ -531,7 +583,7 @@ def _simulate_lockstep(
                 wall_time=wall / V,
                 signals=monitors.signals(v),
                 columns=columns,
-                metadata=dict(specs[v].metadata or {}),
+                metadata={**dict(specs[v].metadata or {}), **({"warnings": notes} if notes else {})},
                 **{name: res[name] for name in STATE_COLUMNS},
             )
         )

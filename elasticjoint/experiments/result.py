@@ -231,6 +231,7 @@ class ScenarioRun:
             "contacts": [c.to_dict() for c in self.contacts],
             **({"momentum": self.momentum.to_dict()} if self.momentum is not None else {}),
             **({"torque_saturation": self.torque_saturation()} if "saturated" in self.result.columns else {}),
+            **({"warnings": list(self.result.metadata["warnings"])} if self.result.metadata.get("warnings") else {}),
         }
 
     def torque_saturation(self) -> dict[str, Any]:

@@ -234,6 +234,9 @@ def prepare_run(
     """
     s = _scenario(scenario)
     _, periods = check_rates(s.plant_step, s.control_period, s.duration)
+    threshold = s.monitor.threshold
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, float)) or not math.isfinite(threshold) or threshold < 0:
+        raise ParameterError("monitor.threshold", threshold, "must be a finite number >= 0 [W]")
     plant = _plant(_base_robot(s, robot, {} if _loaded is None else _loaded), s)
     traj = _trajectory(s, plant, periods)
     if s.gains is None:

@@ -12,7 +12,7 @@ from ..sensors import Measurement
 __all__ = ["check_sample", "check_batch_sample"]
 
 _FIELDS = ("q", "dq", "theta", "dtheta", "tau_J")
-_TIME_TYPES = (int, float, np.floating)
+_TIME_TYPES = (int, float, np.integer, np.floating)
 _ndarray = np.ndarray
 
 
@@ -27,7 +27,7 @@ def check_sample(t: float, measurement: Measurement, tau_m: np.ndarray, n: int, 
     operations: the sum of all entries is finite exactly when every entry is
     (unless it overflows, which sends the sample to the field-by-field check).
     """
-    if not isinstance(t, _TIME_TYPES) or not math.isfinite(t):
+    if isinstance(t, bool) or not isinstance(t, _TIME_TYPES) or not math.isfinite(t):
         raise MeasurementError("t", t, "must be a finite time [s]")
     if last_t is not None and t <= last_t:
         raise MeasurementError("t", t, f"must be after the previous sample t = {last_t!r}")
@@ -82,7 +82,7 @@ def check_batch_sample(
 
     ``rows`` is the batch size of the previous samples (None before the first).
     """
-    if not isinstance(t, _TIME_TYPES) or not math.isfinite(t):
+    if isinstance(t, bool) or not isinstance(t, _TIME_TYPES) or not math.isfinite(t):
         raise MeasurementError("t", t, "must be a finite time [s]")
     if last_t is not None and t <= last_t:
         raise MeasurementError("t", t, f"must be after the previous sample t = {last_t!r}")

@@ -204,7 +204,6 @@ class EnergyResidual:
         for v, m in p.internal:
             friction_power[v] += m._internal_power(DQ[v], DTH[v])
         if self._t is None:
-            self.energy0 = energy.copy()
             sigma = np.zeros(V)
         else:
             period = t - self._t
@@ -212,6 +211,11 @@ class EnergyResidual:
             work -= 0.5 * period * (self._friction_power + friction_power)
             a = np.array([math.exp(-g * period) for g in p.gains])[p.gain_index]
             sigma = a * self.sigma + (1.0 - a) * (energy - self._energy - work) / period
+        if not (np.isfinite(sigma).all() and np.isfinite(energy).all() and np.isfinite(friction_power).all()):
+            bad = int(np.flatnonzero(~(np.isfinite(sigma) & np.isfinite(energy) & np.isfinite(friction_power)))[0])
+            raise MeasurementError("measurement", f"row {bad}", "gives a non-finite energy or sigma (values too large)")
+        if self._t is None:
+            self.energy0 = energy.copy()
         self._t = float(t)
         self._rows = V
         self._energy = energy
@@ -274,13 +278,21 @@ class EnergyResidual:
         if self._internal:  # joint damping and link friction of the monitor's model: dissipated inside
             friction_power += self._internal_power(measurement.dq, dtheta)
         if self._t is None:
-            self.energy0 = energy
+            sigma = self.sigma
         else:
             period = t - self._t
             work = float(tau_m.dot(theta - self._theta))
             work -= 0.5 * period * (self._friction_power + friction_power)
             a = math.exp(-self.gain * period)
-            self.sigma = a * self.sigma + (1.0 - a) * (energy - self._energy - work) / period
+            sigma = a * self.sigma + (1.0 - a) * (energy - self._energy - work) / period
+        if not (math.isfinite(sigma) and math.isfinite(energy) and math.isfinite(friction_power)):
+            # finite inputs whose products overflow: refused, or every later sigma would be NaN
+            raise MeasurementError(
+                "measurement", f"t={t!r}", f"gives a non-finite energy {energy!r} or sigma {sigma!r} (values too large)"
+            )
+        if self._t is None:
+            self.energy0 = energy
+        self.sigma = sigma
         self._t = float(t)
         self._energy = energy
         self._theta = theta.copy()

@@ -70,6 +70,7 @@ vector ``r`` (n,), which :func:`~elasticjoint.simulation.simulate` logs as
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -337,7 +338,6 @@ class MomentumResidual:
             p0 = P.copy()
             if self._total:
                 p0 += np.stack([m._b for m in members]) * DTH
-            self.momentum0 = p0
             r = np.zeros((V, n))
         else:
             period = t - self._t
@@ -350,6 +350,13 @@ class MomentumResidual:
                 np.copyto(buf[:, 6 * n :], tau_m)
             r = self._a * self.r
             r += np.matmul(self._w, buf[:, :, None])[:, :, 0]
+        if not (math.isfinite(float(buf[:, : 3 * n].sum())) and math.isfinite(float(r.sum()))):
+            cur = np.isfinite(buf[:, : 3 * n]).all(axis=1) & np.isfinite(r).all(axis=1)
+            raise MeasurementError(
+                "measurement", f"row {int(np.flatnonzero(~cur)[0])}", "gives a non-finite momentum or residual"
+            )
+        if self._t is None:
+            self.momentum0 = p0
         np.copyto(buf[:, 3 * n : 6 * n], buf[:, : 3 * n])
         self._t = float(t)
         self._rows = V
@@ -427,7 +434,7 @@ class MomentumResidual:
         if self._link_friction is not None:
             h -= self._link_friction.torque(dq)
         if self._t is None:
-            self.momentum0 = self.momentum(measurement)
+            momentum0 = self.momentum(measurement)
             r = self._zeros.copy()
         else:
             period = t - self._t
@@ -437,6 +444,11 @@ class MomentumResidual:
                 np.copyto(self._tau, tau_m)
             r = self._a * self.r
             r += self._w @ self._buf
+        # the current slots are scratch until here: refuse a sample whose products overflow, state unchanged
+        if not (math.isfinite(float(self._cur.sum())) and math.isfinite(float(r.sum()))):
+            raise MeasurementError("measurement", f"t={t!r}", "gives a non-finite momentum or residual (values too large)")
+        if self._t is None:
+            self.momentum0 = momentum0
         np.copyto(self._prev, self._cur)
         self._t = float(t)
         self.r = r

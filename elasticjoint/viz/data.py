@@ -221,6 +221,18 @@ def _replay_data(
         raise LogFormatError(f"{src}: the joint positions q_1..q_{n} must be finite, one per sample of t")
 
     sigma = np.asarray(cols["sigma"], dtype=float) if "sigma" in cols else None
+    # a NaN or empty detector field would be drawn as "no collision": refuse it, naming the row
+    for name in ("sigma", "collision"):
+        if name in cols:
+            values = np.asarray(cols[name], dtype=float)
+            bad = np.flatnonzero(~np.isfinite(values))
+            if bad.size:
+                raise LogFormatError(
+                    f"{src}: column {name} is empty or not finite in {bad.size} row(s), the first data row "
+                    f"{int(bad[0]) + 1} (t = {float(np.asarray(cols['t'])[bad[0]]):g} s): the replay cannot tell "
+                    "whether the detector fired there",
+                    [name],
+                )
     scenario_name = (meta.get("metadata") or {}).get("scenario")
     if threshold is None and meta.get("threshold") is not None:
         known_threshold: float | None = float(meta["threshold"])
