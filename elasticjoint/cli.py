@@ -1,9 +1,11 @@
-"""The command line: ``elasticjoint reproduce | document | replay | list``.
+"""The command line: ``elasticjoint reproduce | document | replay | list | monitor | calibrate``.
 
 ``elasticjoint reproduce`` runs the report's cases and writes, into ``--out``:
 one PNG per figure of the report, one CSV log per run (one row per monitor
 sample), and ``summary.json``; ``elasticjoint document`` turns a summary into
-``docs/REPRODUCTION.md``.
+``docs/REPRODUCTION.md``. ``elasticjoint monitor`` runs the monitors over a
+robot's log (:mod:`elasticjoint.log_monitor`), ``elasticjoint calibrate``
+writes a calibrated sidecar (:mod:`elasticjoint.calibration`).
 """
 
 from __future__ import annotations
@@ -58,7 +60,99 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--threshold", type=float, default=None, help="detector threshold (default: from the log)")
 
     sub.add_parser("list", help="list the cases and the robots available")
+
+    for name, helptext in (
+        ("monitor", "run the collision monitors over a robot's log (CSV or Parquet)"),
+        ("calibrate", "identify link friction, payload and inertial parameters from a collision-free log"),
+    ):
+        cmd = sub.add_parser(name, help=helptext)
+        cmd.add_argument("log", type=Path, help="the log: .csv[.gz] or .parquet, columns by libfranka names")
+        cmd.add_argument("--robot", required=True, help="a catalogue name, a sidecar .toml or a .urdf")
+        cmd.add_argument("--sidecar", type=Path, help="a sidecar TOML for a --robot URDF")
+        cmd.add_argument("--columns", help="signal=column prefix, comma-separated (e.g. tau_J=tau_measured_raw)")
+        cmd.add_argument("--torque-sign", type=float, default=1.0, help="multiplies the log's torques (1 or -1)")
+        cmd.add_argument("--calibrate", metavar="T0:T1", help="the collision-free window to calibrate on [s]")
+        cmd.add_argument("--no-friction", action="store_true", help="do not identify link friction")
+        cmd.add_argument("--no-payload", action="store_true", help="do not identify a payload")
+        cmd.add_argument("--no-inertial", action="store_true", help="do not identify inertial parameters")
+        cmd.add_argument("--quiet", action="store_true", help="no progress bars")
+        if name == "monitor":
+            cmd.add_argument("--target-false-alarms-per-hour", type=float, default=1.0, metavar="X",
+                             help="false-alarm rate the thresholds are set for (default 1)")
+            cmd.add_argument("--gain", type=float, default=50.0, help="momentum observer gain K_I [1/s] (default 50)")
+            cmd.add_argument("--block", type=float, default=0.25, help="extreme-value block length [s] (default 0.25)")
+            cmd.add_argument("--inject", metavar="T", type=float, action="append", default=[],
+                             help="inject a contact at T [s] (repeatable), for validation")
+            cmd.add_argument("--inject-duration", type=float, default=0.2, help="injected contact duration [s]")
+            cmd.add_argument("--inject-frame", help="link carrying the injected contact (default: the tip frame)")
+            cmd.add_argument("--inject-torque", type=float, default=10.0,
+                             help="largest joint torque of an injected contact [Nm] (default 10)")
+            cmd.add_argument("--no-figure", action="store_true", help="skip residuals.png")
+            cmd.add_argument("--out", type=Path, default=Path("monitor-out"), help="output directory")
+        else:
+            cmd.add_argument("--out", type=Path, required=True, help="the calibrated sidecar TOML to write")
     return parser
+
+
+def _window(text: str | None) -> tuple[float, float] | None:
+    from .errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        a, b = (float(x) for x in text.split(":"))
+    except ValueError as exc:
+        raise ParameterError("--calibrate", text, "must be T0:T1 in seconds, e.g. 0:17") from exc
+    if not b > a:
+        raise ParameterError("--calibrate", text, "T1 must be after T0")
+    return a, b
+
+
+def _log_command(args: argparse.Namespace) -> None:
+    """``elasticjoint monitor`` and ``elasticjoint calibrate``."""
+    from .calibration import CalibrationSettings
+    from .log_monitor import InjectedContact, calibrate_log, monitor_log
+    from .logs import LogReader
+    from .robot import ElasticRobot, load_robot
+
+    robot_arg = Path(args.robot)
+    if args.sidecar is not None:
+        robot = ElasticRobot.from_urdf(robot_arg, sidecar=args.sidecar)
+    elif robot_arg.suffix.lower() == ".urdf" and not robot_arg.with_suffix(".toml").is_file():
+        # a link-side log identifies no motor parameter: placeholders the link residual never reads
+        robot = load_robot(robot_arg, motor_inertia=1.0, joint_stiffness=1.0)
+    else:
+        robot = load_robot(args.robot)
+    reader = LogReader(args.log, robot.n, columns=args.columns, torque_sign=args.torque_sign)
+    window = _window(args.calibrate)
+    settings = CalibrationSettings(friction=not args.no_friction, payload=not args.no_payload,
+                                   inertial=not args.no_inertial)
+    if args.command == "calibrate":
+        cal = calibrate_log(reader, robot, window, settings)
+        path = cal.write_sidecar(args.out, robot)
+        for j, a, b in zip(robot.joint_names, cal.rms_before, cal.rms_after, strict=True):
+            print(f"{j:<16} rms tau_J - model: {a:7.3f} -> {b:7.3f} Nm")
+        print(f"wrote {path}")
+        return
+    frame = args.inject_frame or robot.tip_frame
+    contacts = [InjectedContact(t, args.inject_duration, frame, torque=args.inject_torque) for t in args.inject]
+    summary = monitor_log(
+        reader, robot, args.out, calibrate_window=window, settings=settings, gain=args.gain,
+        rate_per_hour=args.target_false_alarms_per_hour, block=args.block, inject=contacts,
+        figure=not args.no_figure, progress=not args.quiet,
+    )
+    for k, v in summary["monitors"].items():
+        print(f"{k:<15} {'ran' if v['runs'] else 'not run'}: {v['reason']}")
+    for j in robot.joint_names:
+        before = summary.get("floor_p99_uncalibrated", {}).get(j)
+        head = f"{before:8.3f} -> " if before is not None else ""
+        print(f"{j:<16} floor p99 {head}{summary['floor_p99'][j]:8.3f} Nm   threshold "
+              f"{summary['thresholds'][j]['threshold']:8.3f} Nm")
+    print(f"detections: {len(summary['detections'])}, false alarms: {len(summary['false_alarms'])}")
+    for c in summary.get("injected", []):
+        delay = "not detected" if not c["detected"] else f"detected after {1e3 * c['delay']:.1f} ms on joints {c['joints']}"
+        print(f"injected at {c['onset']:g} s: {delay}")
+    print(f"wrote {args.out / 'summary.json'}")
 
 
 def reproduce(
@@ -183,6 +277,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"wrote {path}")
         elif args.command == "list":
             _cmd_list()
+        elif args.command in ("monitor", "calibrate"):
+            _log_command(args)
     except ElasticJointError as exc:
         print(f"elasticjoint: error: {exc}", file=sys.stderr)
         return 2

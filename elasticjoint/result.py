@@ -104,6 +104,16 @@ class SimulationResult:
             path.write_text(text)
         return path
 
+    def to_parquet(self, path: str | Path) -> Path:
+        """Write the log's columns as Parquet (float64 exactly; the columns of :meth:`to_csv`)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        pq.write_table(pa.table({k: np.asarray(v) for k, v in self.column_arrays().items()}), path)
+        return path
+
     def to_npz(self, path: str | Path) -> Path:
         """Write the log's columns and metadata as a compressed NPZ file."""
         import json
