@@ -273,6 +273,7 @@ def monitor_log(
     figure: bool = True,
     progress: bool = False,
     seed: int = 0,
+    compare_uncalibrated: bool = True,
 ) -> dict[str, Any]:
     """Calibrate, set thresholds and monitor a whole log; write ``out/residuals.parquet``,
     ``out/summary.json`` and ``out/residuals.png``; return the summary.
@@ -293,6 +294,8 @@ def monitor_log(
         figure: write the figure (needs matplotlib).
         progress: progress bars.
         seed: seed of the thresholds' bootstrap.
+        compare_uncalibrated: also run the uncalibrated model for the floors before
+            calibration (twice the rigid-body work).
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -315,7 +318,8 @@ def monitor_log(
     injector = _Injector(model, inject) if inject else None
     res = _Residuals(model, allowed, gain, injector)
     raw = _Residuals(uncalibrated, {**allowed, "momentum_total": {"runs": False}, "energy": {"runs": False}}, gain,
-                     _Injector(uncalibrated, inject) if inject else None) if calibration is not None else None
+                     _Injector(uncalibrated, inject) if inject else None) if (
+        calibration is not None and compare_uncalibrated) else None
     n = robot.n
     floors, floors_raw = _Floors(n), _Floors(n)
     events: list[dict[str, Any]] = []
@@ -395,9 +399,10 @@ def monitor_log(
     }
     if calibration is not None:
         moving = calibration.moving
+        summary["moving_joints"] = [j for j, m in zip(names, moving, strict=True) if m]
+    if raw is not None:
         summary["floor_p99_uncalibrated"] = dict(zip(names, map(float, floors_raw.percentile(99.0)), strict=True))
         summary["floor_max_uncalibrated"] = dict(zip(names, map(float, floors_raw.maxima), strict=True))
-        summary["moving_joints"] = [j for j, m in zip(names, moving, strict=True) if m]
     if inject:
         summary["injected"] = _injection_report(inject, events, injector)
         inside = [(c.onset, c.onset + c.duration + 5.0 / gain) for c in inject]

@@ -320,7 +320,9 @@ class LogReader:
             if self.format == "parquet":
                 import pyarrow.parquet as pq
 
-                for batch in pq.ParquetFile(self.path).iter_batches(batch_size=self.chunk_rows, columns=used):
+                for batch in pq.ParquetFile(self.path, pre_buffer=False).iter_batches(
+                    batch_size=self.chunk_rows, columns=used
+                ):
                     yield np.column_stack(
                         [batch.column(i).to_numpy(zero_copy_only=False).astype(float) for i in range(len(used))]
                     )
