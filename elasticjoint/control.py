@@ -71,7 +71,11 @@ class MotorPDController:
         robot: the controller's model of the robot (gravity, B, K_J).
         trajectory: desired joint trajectory with arrays ``t`` (uniform grid [s]),
             ``q``, ``dq``, ``ddq`` (and ``d3q`` for ``feedforward="full"``), and a
-            ``sample(times)`` method (see :mod:`elasticjoint.trajectories`).
+            ``sample(times)`` method (see :mod:`elasticjoint.trajectories`); or a
+            lazily sampled one (``lazy = True``, e.g. ``joint_trajectory(...,
+            tabulate=False)``), whose desired motor trajectory is computed
+            ``chunk`` samples at a time as the run reaches them.
+        chunk: samples per computed piece of a lazily sampled trajectory (default 10000).
         gains: :class:`ControlGains`.
         feedforward: ``"gravity"`` (eq. 22, the report's law) or ``"full"``.
 
@@ -85,6 +89,8 @@ class MotorPDController:
         trajectory: Any,
         gains: ControlGains | None = None,
         feedforward: str = "gravity",
+        *,
+        chunk: int = 10000,
     ) -> None:
         if feedforward not in FEEDFORWARD_MODES:
             raise ParameterError("feedforward", feedforward, f"must be one of {FEEDFORWARD_MODES}")
@@ -92,15 +98,27 @@ class MotorPDController:
         self.gains = gains or ControlGains()
         self.kp, self.kd = self.gains.arrays(robot.n)
         self.feedforward = feedforward
-        t = np.asarray(trajectory.t, dtype=float)
-        if t.ndim != 1 or t.size < 2:
-            raise ParameterError("trajectory.t", t, "must be a 1-D grid of at least two times")
-        qd = np.asarray(trajectory.q, dtype=float)
-        if qd.shape != (t.size, robot.n):
-            raise ParameterError("trajectory.q", qd.shape, f"must have shape ({t.size}, {robot.n})")
-        self.t0 = float(t[0])
-        self.period = float(t[1] - t[0])
-        self.t_end = float(t[-1])
+        self.trajectory = trajectory
+        self.lazy = bool(getattr(trajectory, "lazy", False))
+        if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+            raise ParameterError("chunk", chunk, "must be a whole number of samples >= 1")
+        self.chunk = int(chunk)
+        if self.lazy:  # sampled where needed, chunk samples at a time: bounded memory for any duration
+            self.t0, self.period, self.t_end = 0.0, float(trajectory.period), float(trajectory.duration)
+            self.samples = int(round(self.t_end / self.period)) + 1
+            if trajectory.n != robot.n:
+                raise ParameterError("trajectory", trajectory.n, f"has {trajectory.n} joints, the robot {robot.n}")
+        else:
+            t = np.asarray(trajectory.t, dtype=float)
+            if t.ndim != 1 or t.size < 2:
+                raise ParameterError("trajectory.t", t, "must be a 1-D grid of at least two times")
+            qd = np.asarray(trajectory.q, dtype=float)
+            if qd.shape != (t.size, robot.n):
+                raise ParameterError("trajectory.q", qd.shape, f"must have shape ({t.size}, {robot.n})")
+            self.t0 = float(t[0])
+            self.period = float(t[1] - t[0])
+            self.t_end = float(t[-1])
+            self.samples = t.size
         # sampled motor loop: B dtheta_(k+1) = B dtheta_k - K_D T dtheta_k + ...: diverges for K_D T / B >= 2
         ratio = self.kd * self.period / robot.motor_inertia
         if np.any(ratio >= 2.0):
@@ -110,37 +128,62 @@ class MotorPDController:
                 f"K_D T / B = {ratio[j]:.3g} >= 2 on joint {robot.joint_names[j]!r} (T = {self.period:g} s): the sampled "
                 "motor loop diverges; lower K_D below 2 B / T",
             )
+        if feedforward == "full" and (getattr(trajectory, "order", 2) < 3 and getattr(trajectory, "d3q", None) is None):
+            raise ParameterError("trajectory", "order < 3", "feedforward='full' needs d3q")
+        self._chunk = -1
+        self._k0 = 0
+        if self.lazy:
+            self._load(0)
+        else:
+            self.theta_d, self.dtheta_d, self.tau_d = self._tables(trajectory)
+
+    def _tables(self, traj: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(theta_d, dtheta_d, tau_d) (rows of ``traj``'s samples), read-only."""
+        robot = self.robot
         model, data = robot.model, robot.model.createData()
         inv_k = 1.0 / robot.joint_stiffness
-        if feedforward == "gravity":
+        qd = np.asarray(traj.q, dtype=float)
+        if self.feedforward == "gravity":
             tau_jd = np.array([pin.computeGeneralizedGravity(model, data, q) for q in qd])
-            self.theta_d = qd + tau_jd * inv_k
-            self.dtheta_d = np.zeros_like(qd)
-            self.tau_d = tau_jd
+            theta_d = qd + tau_jd * inv_k
+            dtheta_d = np.zeros_like(qd)
+            tau_d = tau_jd
         else:
-            if getattr(trajectory, "d3q", None) is None:
-                raise ParameterError("trajectory", "order < 3", "feedforward='full' needs d3q")
-            tau_jd, dtau_jd = _link_torque_and_rate(robot, trajectory)
-            self.theta_d = qd + tau_jd * inv_k
-            self.dtheta_d = np.asarray(trajectory.dq) + dtau_jd * inv_k
+            tau_jd, dtau_jd = _link_torque_and_rate(robot, traj)
+            theta_d = qd + tau_jd * inv_k
+            dtheta_d = np.asarray(traj.dq) + dtau_jd * inv_k
             # forward difference: the trajectory is right-continuous, so t and t + delta lie in
             # the same smooth piece (a central difference would straddle the report's velocity
             # jumps at 10 and 20 s, or a quintic's jerk jumps at its waypoints)
             delta = 1e-4 * self.period
-            _, dtau_p = _link_torque_and_rate(robot, trajectory.sample(t + delta))
-            ddtheta = np.asarray(trajectory.ddq) + (dtau_p - dtau_jd) / delta * inv_k
-            self.tau_d = robot.motor_inertia * ddtheta + tau_jd
-        for arr in (self.theta_d, self.dtheta_d, self.tau_d):
+            _, dtau_p = _link_torque_and_rate(robot, traj.sample(np.asarray(traj.t) + delta))
+            ddtheta = np.asarray(traj.ddq) + (dtau_p - dtau_jd) / delta * inv_k
+            tau_d = robot.motor_inertia * ddtheta + tau_jd
+        for arr in (theta_d, dtheta_d, tau_d):
             arr.setflags(write=False)
+        return theta_d, dtheta_d, tau_d
+
+    def _load(self, chunk: int) -> None:
+        """The tables of samples ``chunk * self.chunk ..`` of a lazily sampled trajectory."""
+        k0 = chunk * self.chunk
+        k1 = min(self.samples, k0 + self.chunk)
+        part = self.trajectory.sample(np.arange(k0, k1) * self.period)
+        self.theta_d, self.dtheta_d, self.tau_d = self._tables(part)
+        self._chunk, self._k0 = chunk, k0
 
     def index(self, t: float) -> int:
         """Grid index of time ``t``; ParameterError if ``t`` is off the grid."""
         k = int(round((t - self.t0) / self.period))
-        if k < 0 or k >= self.theta_d.shape[0] or abs(self.t0 + k * self.period - t) > 1e-9:
+        if k < 0 or k >= self.samples or abs(self.t0 + k * self.period - t) > 1e-9:
             raise ParameterError(
                 "t", t, f"is not a control instant of the trajectory ({self.t0:g}..{self.t_end:g} s "
                 f"every {self.period:g} s)"
             )
+        if self.lazy:
+            chunk = k // self.chunk
+            if chunk != self._chunk:
+                self._load(chunk)
+            return k - self._k0
         return k
 
     def __call__(self, t: float, measurement: Measurement) -> np.ndarray:
@@ -237,7 +280,7 @@ class ControlStage:
         # the PD law is evaluated together for controllers whose call is MotorPDController's own
         pd_rows = [
             i for i, c in enumerate(controllers)
-            if isinstance(c, MotorPDController) and type(c).__call__ is MotorPDController.__call__
+            if isinstance(c, MotorPDController) and type(c).__call__ is MotorPDController.__call__ and not c.lazy
         ]
         self.pd_rows = np.array(pd_rows, dtype=int)
         self.pd_all = len(pd_rows) == self.V

@@ -23,7 +23,7 @@ import json
 import math
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -405,11 +405,24 @@ def _arrow_table(
     return pa.Table.from_arrays(arrays, names=list(columns))
 
 
-def _write_csv(columns: Mapping[str, np.ndarray], sink: Any) -> None:
-    """Write the columns as CSV through pyarrow: NaN (a null) as an empty field."""
+#: Rows per batch when a log is written as CSV (bounded memory for any length of log).
+CSV_BATCH_ROWS = 65536
+
+
+def _write_csv(columns: Mapping[str, np.ndarray], sink: Any, batch_rows: int = CSV_BATCH_ROWS) -> None:
+    """Write the columns as CSV through pyarrow, ``batch_rows`` rows at a time: NaN (a null) as an empty field.
+
+    The same text as one ``pyarrow.csv.write_csv`` of the whole table, in memory
+    bounded by one batch (an hour's log at 1 kHz is 3.6 million rows).
+    """
     import pyarrow.csv as pacsv
 
-    pacsv.write_csv(_arrow_table(columns, nan_as_null=True), sink)
+    rows = len(next(iter(columns.values()))) if columns else 0
+    first = _arrow_table({k: v[:batch_rows] for k, v in columns.items()}, nan_as_null=True)
+    with pacsv.CSVWriter(sink, first.schema) as writer:
+        writer.write_table(first)
+        for i in range(batch_rows, rows, batch_rows):
+            writer.write_table(_arrow_table({k: v[i : i + batch_rows] for k, v in columns.items()}, nan_as_null=True))
 
 
 def _csv_text(columns: Mapping[str, np.ndarray]) -> str:
@@ -489,13 +502,20 @@ def read_log_header(path: str | os.PathLike[str]) -> dict[str, Any] | None:
     if kind == "csv":
         return None
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     try:
-        schema = pq.read_schema(path)
+        metadata = _footer_metadata(path)
     except (OSError, pa.ArrowException) as exc:
         raise LogError(f"is not a readable Parquet file: {exc}", path) from exc
-    return _parse_header(schema.metadata, path)
+    return _parse_header(metadata, path)
+
+
+def _footer_metadata(path: Path) -> Mapping[bytes, bytes] | None:
+    """The file's key-value metadata: the schema's, and what a streamed log's writer added on closing
+    (its wall time), which wins."""
+    import pyarrow.parquet as pq
+
+    return pq.ParquetFile(path).metadata.metadata
 
 
 def _csv_table(path: Path) -> pa.Table:
@@ -602,7 +622,7 @@ def read_log_columns(
         table = pq.read_table(path)
     except (OSError, pa.ArrowException) as exc:
         raise LogError(f"is not a readable Parquet file: {exc}", path) from exc
-    return _numpy_columns(table, path), _parse_header(table.schema.metadata, path)
+    return _numpy_columns(table, path), _parse_header(_footer_metadata(path), path)
 
 
 def _stack(cols: Mapping[str, np.ndarray], names: list[str], rows: int, dtype: Any = None) -> np.ndarray:
@@ -711,3 +731,163 @@ def read_log(path: str | os.PathLike[str]) -> SimulationResult:
     if _log_kind(path) == "parquet":
         return SimulationResult.read_parquet(path)
     return SimulationResult.read_csv(path)
+
+
+# ---------------------------------------------------------------- streamed logs
+class LogWriter:
+    """A run's log appended to a Parquet file chunk by chunk, in memory bounded by one chunk.
+
+    ``simulate(..., log=path)`` writes through it: each chunk is a
+    :class:`SimulationResult` of consecutive samples, written as one row
+    group with the schema of the first; :meth:`close` records the run's wall
+    time in the file's header. :func:`open_log` reads the file back lazily.
+
+    Args:
+        path: the ``.parquet`` file to write (its folder is created if needed).
+    """
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        if self.path.suffix.lower() not in _PARQUET_SUFFIXES:
+            raise ParameterError("log", str(path), f"must name a Parquet file ({', '.join(_PARQUET_SUFFIXES)})")
+        if self.path.is_dir():
+            raise ParameterError("log", str(path), "is a directory")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._writer: Any = None
+        self._schema: Any = None
+        self._header: dict[str, Any] | None = None
+        self.rows = 0
+
+    def write(self, chunk: SimulationResult) -> None:
+        """Append the samples of ``chunk`` (a result of consecutive samples, after the last written)."""
+        import pyarrow.parquet as pq
+
+        columns = _log_columns(chunk)
+        if self._writer is None:
+            self._schema = log_schema(chunk, columns)
+            self._header = log_header(chunk)
+            self._writer = pq.ParquetWriter(self.path, self._schema)
+        self._writer.write_table(_arrow_table(columns, self._schema))
+        self.rows += int(np.shape(chunk.t)[0])
+
+    def close(self, wall_time: float | None = None, metadata: Mapping[str, Any] | None = None) -> Path:
+        """Finish the file, recording ``wall_time`` [s] and more ``metadata`` in its header; the path written."""
+        if self._writer is not None:
+            if self._header is not None and (wall_time is not None or metadata):
+                header = dict(self._header)
+                if wall_time is not None:
+                    header["wall_time"] = float(wall_time)
+                if metadata:
+                    header["metadata"] = {**header["metadata"], **json.loads(json.dumps(dict(metadata), default=_json_default))}
+                self._writer.add_key_value_metadata({HEADER_KEY.decode(): json.dumps(header, separators=(",", ":"))})
+            self._writer.close()
+            self._writer = None
+        return self.path
+
+
+class _LazyColumns(Mapping[str, np.ndarray]):
+    """Signals or further columns of a streamed log, each read from the file when first used."""
+
+    def __init__(self, owner: _StreamedResult, entries: list[dict[str, Any]]) -> None:
+        self._owner = owner
+        self._entries = {e["name"]: e.get("width") for e in entries}
+        self._loaded: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._entries:
+            raise KeyError(name)
+        if name not in self._loaded:
+            width = self._entries[name]
+            names = [name] if width is None else [f"{name}_{i}" for i in range(1, width + 1)]
+            cols = self._owner._read(names)
+            arr = cols[name] if width is None else _stack(cols, names, self._owner._rows)
+            arr.setflags(write=False)
+            self._loaded[name] = arr
+        return self._loaded[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
+class _StreamedResult(SimulationResult):
+    """A :class:`SimulationResult` whose arrays stay in their Parquet file until used (see :func:`open_log`)."""
+
+    def __init__(self, path: Path, header: dict[str, Any], rows: int) -> None:  # noqa: D107
+        object.__setattr__(self, "_path", path)
+        object.__setattr__(self, "_rows", rows)
+        self.robot_name = header["robot_name"]
+        self.joint_names = tuple(header["joint_names"])
+        self.plant_step = float(header["plant_step"])
+        self.control_period = float(header["control_period"])
+        self.wall_time = float(header["wall_time"])
+        self.metadata = dict(header["metadata"])
+        self.signals = _LazyColumns(self, header["signals"])  # type: ignore[assignment]
+        self.columns = _LazyColumns(self, header["columns"])  # type: ignore[assignment]
+
+    def _read(self, names: list[str]) -> dict[str, np.ndarray]:
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(self._path, columns=names)
+        return _numpy_columns(table, self._path)
+
+    def __getattr__(self, name: str) -> Any:
+        # called only for what is not loaded yet: the state groups, t and energy
+        if name in ("t", "energy"):
+            arr = self._read([name])[name].astype(np.float64)
+        elif name in STATE_COLUMNS:
+            names = [f"{name}_{i + 1}" for i in range(len(self.joint_names))]
+            arr = _stack(self._read(names), names, self._rows, np.float64)
+        else:
+            raise AttributeError(name)
+        arr.setflags(write=False)
+        object.__setattr__(self, name, arr)
+        return arr
+
+    @property
+    def n(self) -> int:
+        return len(self.joint_names)
+
+    def column_arrays(self) -> dict[str, np.ndarray]:
+        """Every column, read from the file (all of them: the whole log in memory)."""
+        return dict(self._read(None))  # type: ignore[arg-type]
+
+    def to_csv(self, path: str | Path, batch_rows: int = CSV_BATCH_ROWS) -> Path:
+        """Write the log as CSV, one Parquet row group at a time (bounded memory)."""
+        import pyarrow.csv as pacsv
+        import pyarrow.parquet as pq
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        source = pq.ParquetFile(self._path)
+        writer = None
+        try:
+            for batch in source.iter_batches(batch_size=batch_rows):
+                cols = {name: batch.column(i).to_numpy(zero_copy_only=False) for i, name in enumerate(batch.schema.names)}
+                table = _arrow_table(cols, nan_as_null=True)
+                if writer is None:
+                    writer = pacsv.CSVWriter(path, table.schema)
+                writer.write_table(table)
+        finally:
+            if writer is not None:
+                writer.close()
+        return path
+
+
+def open_log(path: str | os.PathLike[str]) -> SimulationResult:
+    """A Parquet log (written by ``simulate(..., log=path)`` or :meth:`SimulationResult.to_parquet`),
+    read lazily: each array is read from the file when it is first used.
+
+    Raises:
+        LogError: the file is missing, not Parquet, or has no ``elasticjoint`` header.
+    """
+    import pyarrow.parquet as pq
+
+    p, kind = _existing(path, "parquet")
+    header = read_log_header(p)
+    if header is None:
+        raise LogError("has no elasticjoint log header: read it with read_log", p, missing=[HEADER_KEY.decode()])
+    rows = pq.ParquetFile(p).metadata.num_rows
+    return _StreamedResult(p, header, rows)

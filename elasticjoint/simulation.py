@@ -16,6 +16,7 @@ import time as _time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -26,7 +27,7 @@ from .control import ControlStage, measurement_row
 from .energy import total_energy
 from .errors import ParameterError, SimulationError
 from .integrator import make_integrator
-from .result import STATE_COLUMNS, SimulationResult
+from .result import STATE_COLUMNS, LogWriter, SimulationResult, open_log
 from .robot import ElasticRobot, State
 from .sensors import IDEAL_SENSORS, Measurement, OriginalModelNoise, SensorModel, SensorReader
 
@@ -128,6 +129,8 @@ class RunSpec:
     control_period: float = 1e-3
     metadata: Mapping[str, Any] | None = None
     integrator: str = "euler"
+    log: Any = None
+    log_chunk: int = 10000
 
 
 def simulate(
@@ -145,6 +148,8 @@ def simulate(
     progress: bool = False,
     metadata: Mapping[str, Any] | None = None,
     integrator: str = "euler",
+    log: str | Path | LogWriter | None = None,
+    log_chunk: int = 10000,
 ) -> SimulationResult:
     """Simulate an elastic-joint robot for ``duration`` seconds.
 
@@ -171,6 +176,11 @@ def simulate(
         integrator: ``"euler"`` (semi-implicit Euler, the default), ``"symplectic"``
             (its momentum form: no energy drift with M(q)) or ``"verlet"``
             (Störmer-Verlet, second order); see :mod:`elasticjoint.integrator`.
+        log: a ``.parquet`` file to stream the log to: only ``log_chunk`` samples
+            are kept in memory, each full chunk is written as a row group, and the
+            result reads the file back lazily (:func:`~elasticjoint.result.open_log`).
+            For runs of any length (an hour at 1 kHz is 3.6 million samples).
+        log_chunk: samples per written chunk (default 10000: 10 s at 1 kHz).
 
     Returns:
         A :class:`SimulationResult` with one row per control instant, ``t = 0 ... duration``.
@@ -181,7 +191,7 @@ def simulate(
     """
     spec = RunSpec(
         robot, duration, initial_state, controller, tau_m, external, sensors, tuple(monitors),
-        plant_step, control_period, metadata, integrator,
+        plant_step, control_period, metadata, integrator, log, log_chunk,
     )
     return _simulate_lockstep([spec], progress=progress)[0]
 
@@ -218,6 +228,8 @@ def simulate_runs(
             models.append(s.robot.model)
             m = len(models) - 1
         key = (m, float(s.duration), float(s.plant_step), float(s.control_period), s.integrator)
+        if s.log is not None:  # a streamed run runs alone
+            key = (*key, "log", i)
         groups.setdefault(key, []).append(i)
     results: list[SimulationResult | None] = [None] * len(specs)
     for idx in groups.values():
@@ -372,22 +384,29 @@ class _MonitorStage:
                 rows[v] = (measurement_row(meas, v), tau_prev[v].copy())
             self.rows[v, j].append(m.update(t, *rows[v]))
 
-    def signals(self, v: int) -> dict[str, np.ndarray]:
-        """Variant ``v``'s logged signals by name (monitors sharing a name: rows one after the other)."""
-        by_name: dict[str, list[np.ndarray]] = {}
+    def take(self, v: int, rows: int) -> dict[str, np.ndarray]:
+        """Variant ``v``'s signals over the first ``rows`` rows logged since the last take, by name;
+        the rows of the monitors updated one by one are handed over (and forgotten here)."""
+        out = {}
         for j, m in enumerate(self.lists[v]):
             if (v, j) in self.rows:
                 arr = np.asarray(self.rows[v, j], dtype=float)
+                self.rows[v, j] = []
+                if self.V == 1:  # the single-run loop appends through a bound method: keep it bound to the list
+                    self.rows[v, j] = self._fresh(j)
             else:
                 i, row = self.where[v, j]
-                arr = np.ascontiguousarray(self.stacks[i][3][:, row])
-            by_name.setdefault(m.name, []).append(arr)
-        out = {}
-        for name, arrs in by_name.items():
-            arr = arrs[0] if len(arrs) == 1 else np.stack(arrs, axis=1).reshape(-1, *arrs[0].shape[1:])
+                arr = np.array(self.stacks[i][3][:rows, row])
             arr.setflags(write=False)
-            out[name] = arr
+            out[m.name] = arr
         return out
+
+    def _fresh(self, j: int) -> list[Any]:
+        """A new row list for monitor ``j`` of a single run, rebinding its update's append."""
+        rows: list[Any] = []
+        update, _ = self.single[j]
+        self.single[j] = (update, rows.append)
+        return rows
 
     def finish(self) -> None:
         """Leave every original monitor in the state a run of its own leaves it in."""
@@ -445,7 +464,11 @@ def _check_spec(spec: RunSpec, variant: int | None) -> None:
 def _simulate_lockstep(
     specs: Sequence[RunSpec], *, progress: bool = False, threads: int | None = None
 ) -> list[SimulationResult]:
-    """The loop: ``V`` specs sharing model, duration, rates and integrator, stepped together."""
+    """The loop: ``V`` specs sharing model, duration, rates and integrator, stepped together.
+
+    A spec with a ``log`` file (one run alone) keeps only ``log_chunk`` samples in memory: each
+    full chunk is written to the file, and the result reads the file back lazily.
+    """
     first = specs[0]
     V = len(specs)
     substeps, periods = check_rates(first.plant_step, first.control_period, first.duration)
@@ -454,6 +477,8 @@ def _simulate_lockstep(
     constants, states = [], []
     for v, s in enumerate(specs):
         _check_spec(s, v if V > 1 else None)
+    if V > 1 and any(s.log is not None for s in specs):
+        raise ParameterError("log", [s.log for s in specs if s.log is not None][0], "a streamed run runs alone, not in a batch")
     for s in specs:
         if s.controller is not None and s.tau_m is not None:
             raise ParameterError("tau_m", s.tau_m, "give either a controller or a constant tau_m, not both")
@@ -463,6 +488,12 @@ def _simulate_lockstep(
         constants.append(c)
         x0 = s.initial_state or s.robot.neutral_state()
         states.append(s.robot.state(x0.q, x0.dq, x0.theta, x0.dtheta))
+    writer = None
+    if first.log is not None:
+        chunk = first.log_chunk
+        if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+            raise ParameterError("log_chunk", chunk, "must be a whole number of samples >= 1")
+        writer = first.log if isinstance(first.log, LogWriter) else LogWriter(first.log)
     if threads is None:
         threads = 1  # a second OpenMP thread pays only on an idle machine; on a shared one it stalls
     integ = make_integrator(first.integrator, robots[0] if V == 1 else robots, first.plant_step, threads=threads)
@@ -472,18 +503,21 @@ def _simulate_lockstep(
     control.reset()
     h, tc = float(first.plant_step), float(first.control_period)
     N = periods + 1
-    monitors = _MonitorStage([s.monitors for s in specs], N)
+    C = N if writer is None else min(N, int(first.log_chunk))  # rows kept in memory
+    monitors = _MonitorStage([s.monitors for s in specs], C)
     integ.set_state(states[0] if V == 1 else states)
 
-    shape = (N,) if V == 1 else (N, V)
+    shape = (C,) if V == 1 else (C, V)
     state_log = np.empty((*shape, 4 * n))  # rows [q, theta, dq, dtheta]: the integrator's buffer
     tau_m_log = np.empty((*shape, n))
     tau_J_log = np.empty((*shape, n))
     tau_ext_log = np.zeros((*shape, n))
     tau_prev = np.zeros(n) if V == 1 else np.zeros((V, n))
+    peak_tau = np.zeros((V, n))  # the largest |tau_m| per joint, over every chunk
     # motor torque saturation (ElasticRobot.torque_limit): applied before the plant, seen by the monitors
     limits = [r.torque_limit for r in robots]
     limit = None
+    saturated_log = None
     if any(lim is not None for lim in limits):
         stacked = np.stack([np.full(n, np.inf) if lim is None else lim for lim in limits])
         limit = stacked[0] if V == 1 else stacked
@@ -503,10 +537,13 @@ def _simulate_lockstep(
             hold = getattr(s.sensors, "hold", None)
             if hold is not None and abs(hold / tc - round(hold / tc)) > 1e-9 * max(1.0, hold / tc):
                 raise ParameterError("sensors.hold", hold, f"must be a whole number of control periods ({tc!r} s)")
+    logs = (state_log, tau_m_log, tau_J_log, tau_ext_log, saturated_log)
+    k0 = 0  # the sample of the buffers' first row
     start = _time.perf_counter()
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(N):
             t_k = k * tc
+            i = k - k0
             if plant_scale is not None:
                 integ.set_elastic_scale(plant_scale(t_k))
             tau_J = joint_torque()
@@ -517,16 +554,20 @@ def _simulate_lockstep(
             command = command_at(t_k, meas)
             if limit is not None:
                 clipped = np.clip(command, -limit, limit)
-                saturated_log[k] = clipped != command
+                saturated_log[i] = clipped != command
                 command = clipped
-            monitors.update(k, t_k, meas, tau_prev)
+            monitors.update(i, t_k, meas, tau_prev)
             if contacts.any:
                 ext = contacts.at_sample(t_k, q, dq)
-                if ext is not None:
-                    tau_ext_log[k] = ext
-            state_log[k] = buffer
-            tau_m_log[k] = command
-            tau_J_log[k] = tau_J
+                tau_ext_log[i] = 0.0 if ext is None else ext
+            state_log[i] = buffer
+            tau_m_log[i] = command
+            tau_J_log[i] = tau_J
+            if writer is not None and (i == C - 1 or k == periods):
+                peak_tau = np.maximum(peak_tau, np.abs(tau_m_log[: i + 1]).max(axis=0).reshape(V, n))
+                chunk = _assemble(specs, robots, logs, monitors, limits, k0, i + 1, tc, h, 0.0, warn=False)[0]
+                writer.write(chunk)
+                k0 = k + 1
             if k == periods:
                 break
             advance(command, substeps, contacts.period(t_k, t_k + tc), t_k)
@@ -537,54 +578,76 @@ def _simulate_lockstep(
             if bar is not None and k % 100 == 99:
                 bar.update(100)
     monitors.finish()
-    per_variant = [(state_log, tau_m_log, tau_J_log, tau_ext_log)] if V == 1 else [
-        tuple(np.ascontiguousarray(a[:, v]) for a in (state_log, tau_m_log, tau_J_log, tau_ext_log))
-        for v in range(V)
-    ]
-    data = first.robot.model.createData()
-    results = []
-    for v, (xs, tm, tj, te) in enumerate(per_variant):
-        robot = robots[v]
+    if writer is None:
+        out = _assemble(specs, robots, logs, monitors, limits, 0, N, tc, h, _time.perf_counter() - start)
+    else:
+        wall = _time.perf_counter() - start
+        notes = _torque_range_warnings(robots[0], peak_tau)
+        for note in notes:
+            warnings.warn(f"{robots[0].name}: {note}", RuntimeWarning, stacklevel=3)
+        path = writer.close(wall, {"warnings": notes} if notes else None)
+        out = [open_log(path)]
+    if bar is not None:
+        bar.update(periods - bar.n)
+        bar.close()
+    return out
+
+
+def _assemble(
+    specs: Sequence[RunSpec],
+    robots: Sequence[ElasticRobot],
+    logs: tuple[np.ndarray, ...],
+    monitors: _MonitorStage,
+    limits: Sequence[np.ndarray | None],
+    k0: int,
+    rows: int,
+    tc: float,
+    h: float,
+    wall: float,
+    *,
+    warn: bool = True,
+) -> list[SimulationResult]:
+    """One result per variant from the first ``rows`` rows of the loop's buffers (samples ``k0 ..``)."""
+    V, n = len(specs), robots[0].n
+    state_log, tau_m_log, tau_J_log, tau_ext_log, saturated_log = logs
+    take = (lambda a: a[:rows]) if V == 1 else None
+    data = robots[0].model.createData()
+    t = (np.arange(rows) + k0) * tc
+    t.setflags(write=False)
+    out = []
+    for v, robot in enumerate(robots):
+        pick = take or (lambda a, v=v: np.ascontiguousarray(a[:rows, v]))
+        xs, tm, tj, te = pick(state_log), pick(tau_m_log), pick(tau_J_log), pick(tau_ext_log)
         log = {
             "q": xs[:, :n], "theta": xs[:, n : 2 * n], "dq": xs[:, 2 * n : 3 * n], "dtheta": xs[:, 3 * n :],
             "tau_m": tm, "tau_J": tj, "tau_ext": te,
         }
-        log = {name: np.ascontiguousarray(arr) for name, arr in log.items()}
+        log = {name: np.array(arr) if k0 or rows < len(state_log) else np.ascontiguousarray(arr) for name, arr in log.items()}
         energy = total_energy(
-            robot.model, data, robot.motor_inertia, robot.joint_stiffness,
-            log["q"], log["dq"], log["theta"], log["dtheta"],
+            robot.model, data, robot.motor_inertia, robot.joint_stiffness, log["q"], log["dq"], log["theta"], log["dtheta"]
         )
         for arr in (*log.values(), energy):
             arr.setflags(write=False)
-        results.append(log | {"energy": energy})
-    wall = _time.perf_counter() - start
-    if bar is not None:
-        bar.update(periods - bar.n)
-        bar.close()
-    t = np.arange(N) * tc
-    t.setflags(write=False)
-    out = []
-    for v, res in enumerate(results):
-        notes = _torque_range_warnings(robots[v], res["tau_m"])
+        notes = _torque_range_warnings(robot, log["tau_m"]) if warn else []
         for note in notes:
-            warnings.warn(f"{robots[v].name}: {note}", RuntimeWarning, stacklevel=3)
+            warnings.warn(f"{robot.name}: {note}", RuntimeWarning, stacklevel=4)
         columns: dict[str, np.ndarray] = {}
-        if limit is not None and limits[v] is not None:
+        if saturated_log is not None and limits[v] is not None:
             # which joints the saturation clipped at each sample (saturated_1..n): the log says where it acted
-            columns["saturated"] = np.ascontiguousarray(saturated_log if V == 1 else saturated_log[:, v])
+            columns["saturated"] = np.array(pick(saturated_log))
         out.append(
             SimulationResult(
                 t=t,
-                energy=res.pop("energy"),
-                robot_name=robots[v].name,
-                joint_names=robots[v].joint_names,
+                energy=energy,
+                robot_name=robot.name,
+                joint_names=robot.joint_names,
                 plant_step=h,
                 control_period=tc,
                 wall_time=wall / V,
-                signals=monitors.signals(v),
+                signals=monitors.take(v, rows),
                 columns=columns,
                 metadata={**dict(specs[v].metadata or {}), **({"warnings": notes} if notes else {})},
-                **{name: res[name] for name in STATE_COLUMNS},
+                **log,
             )
         )
     return out

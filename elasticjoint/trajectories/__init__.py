@@ -10,13 +10,22 @@
 Every joint trajectory has arrays ``t, q, dq, ddq`` (and ``d3q``, ``d4q``) on a
 uniform grid and ``sample(times)``, which is what
 :class:`~elasticjoint.control.MotorPDController` and a
-:class:`~elasticjoint.experiments.Scenario` take.
+:class:`~elasticjoint.experiments.Scenario` take; a
+:class:`SampledTrajectory` (``joint_trajectory(..., tabulate=False)``) has no
+table and is sampled where needed, for runs of hours.
 """
 
 from __future__ import annotations
 
 from .cartesian import CartesianWaypointPath, cartesian_trajectory, inverse_kinematics
-from .joint import TIMING_LAWS, PlannedTrajectory, WaypointSpline, joint_limit_violations, joint_trajectory
+from .joint import (
+    TIMING_LAWS,
+    PlannedTrajectory,
+    SampledTrajectory,
+    WaypointSpline,
+    joint_limit_violations,
+    joint_trajectory,
+)
 from .report import (
     REPORT_LENGTHS,
     CartesianPath,
@@ -39,6 +48,7 @@ __all__ = [
     "report_joint_trajectory",
     "TIMING_LAWS",
     "PlannedTrajectory",
+    "SampledTrajectory",
     "WaypointSpline",
     "joint_trajectory",
     "joint_limit_violations",

@@ -27,6 +27,7 @@ from ..simulation import check_rates
 __all__ = [
     "TIMING_LAWS",
     "PlannedTrajectory",
+    "SampledTrajectory",
     "WaypointSpline",
     "joint_trajectory",
     "joint_limit_violations",
@@ -165,6 +166,53 @@ class PlannedTrajectory:
 
 
 @dataclass(frozen=True, eq=False)
+class SampledTrajectory:
+    """A joint trajectory evaluated only where it is needed: no table of the whole run.
+
+    For long runs (an hour at 1 kHz is 3.6 million samples):
+    :class:`~elasticjoint.control.MotorPDController` samples it a chunk at a
+    time (``lazy = True``) and :meth:`sample` gives a :class:`PlannedTrajectory`
+    at any times.
+
+    Attributes:
+        sampler: ``sampler(times, order) -> (q, dq, ..., up to order)``.
+        period: the control grid's step [s].
+        duration: the grid's span from t = 0 [s].
+        order: the highest derivative :meth:`sample` gives (2 to 4).
+        info: how it was made.
+    """
+
+    sampler: Callable[[np.ndarray, int], tuple[np.ndarray, ...]] = field(repr=False)
+    period: float
+    duration: float
+    order: int = 4
+    info: Mapping[str, Any] = field(default_factory=dict, repr=False)
+    lazy = True
+
+    def __post_init__(self) -> None:
+        check_rates(self.period, self.period, self.duration)
+        if self.order not in (2, 3, 4):
+            raise ParameterError("order", self.order, "must be 2, 3 or 4")
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(np.shape(self.sampler(np.zeros(1), 0)[0])[1])
+
+    @property
+    def start(self) -> np.ndarray:
+        """The joint positions at t = 0."""
+        return np.asarray(self.sampler(np.zeros(1), 0)[0][0], dtype=float)
+
+    def sample(self, times: ArrayLike) -> PlannedTrajectory:
+        """The trajectory at ``times`` [s], as a :class:`PlannedTrajectory` of :attr:`order`."""
+        tt = _times_1d(times)
+        parts = self.sampler(tt, self.order)
+        extra = [None] * (_MAX_ORDER - self.order)
+        return PlannedTrajectory(tt, *parts, *extra, sampler=self.sampler, info=self.info)
+
+
+@dataclass(frozen=True, eq=False)
 class WaypointSpline:
     """Rest-to-rest polynomial segments through waypoints, in any dimension.
 
@@ -239,7 +287,8 @@ def joint_trajectory(
     duration: float | None = None,
     law: str = "quintic",
     robot: ElasticRobot | None = None,
-) -> PlannedTrajectory:
+    tabulate: bool = True,
+) -> PlannedTrajectory | SampledTrajectory:
     """A joint trajectory through ``waypoints``, at rest at each, on the grid ``0, period, ...``.
 
     Args:
@@ -252,6 +301,8 @@ def joint_trajectory(
         law: ``"quintic"`` or ``"septic"`` (see :class:`WaypointSpline`).
         robot: if given, the waypoints must have its ``n`` and stay inside its
             URDF position limits (ParameterError naming the joint otherwise).
+        tabulate: False: a :class:`SampledTrajectory`, evaluated where needed (for
+            long runs), instead of the arrays on the whole grid.
 
     Returns:
         A :class:`PlannedTrajectory` with ``d3q`` and ``d4q``; ``sample`` is exact.
@@ -264,17 +315,16 @@ def joint_trajectory(
             raise ParameterError("waypoints", spline.points.shape, f"robot {robot.name!r} has {robot.n} joints")
         _check_limits(robot, spline.points, spline.times, "waypoint at", "or give no robot")
     T = float(spline.times[-1]) if duration is None else float(duration)
-    t = _grid(period, T)
 
     def sampler(tt: np.ndarray, order: int) -> tuple[np.ndarray, ...]:
         return spline.evaluate(tt, order)
 
+    info = {"kind": "joint waypoints", "law": law, "waypoints": spline.points.tolist(), "times": spline.times.tolist()}
+    if not tabulate:
+        return SampledTrajectory(sampler, float(period), T, 4, info)
+    t = _grid(period, T)
     parts = sampler(t, 4)
-    return PlannedTrajectory(
-        t, *parts, sampler=sampler,
-        info={"kind": "joint waypoints", "law": law, "waypoints": spline.points.tolist(),
-              "times": spline.times.tolist()},
-    )
+    return PlannedTrajectory(t, *parts, sampler=sampler, info=info)
 
 
 def joint_limit_violations(robot: ElasticRobot, trajectory: Any) -> list[dict[str, Any]]:
