@@ -16,7 +16,7 @@ import sys
 import time
 
 import numpy as np
-from _common import Section, ideal_case, interleaved, us
+from _common import Section, ideal_case, interleaved, per_call, us
 from baseline import StraightforwardEnergyResidual, straightforward_simulate
 
 import elasticjoint as ej
@@ -108,8 +108,9 @@ def run(quick: bool = False, energy_update: float | None = None) -> Section:
     sec.text(
         f"Simulated {T:g} s. The ideal case takes **{ideal:.2f} s** (real-time factor {T / ideal:.1f}), "
         f"{bt / ideal:.1f} times faster than the straightforward loop ({bt:.2f} s) measured in the same run. "
-        f"The plant alone costs {plant / (T / 1e-4) * 1e6:.2f} us per plant step (Pinocchio's ABA is "
-        "about 1.1 us of it), the last column the cost each part adds per control period."
+        f"The plant alone costs {plant / (T / 1e-4) * 1e6:.2f} us per plant step (one call of Pinocchio's "
+        f"ABA costs {us(_aba_call(p, x0))} of it, measured apart), the last column the cost each part adds "
+        "per control period."
         + (
             f" The energy residual's update costs {us(energy_update)} on the 3R (benchmark (a))."
             if energy_update
@@ -117,6 +118,20 @@ def run(quick: bool = False, energy_update: float | None = None) -> Section:
         )
     )
     return sec
+
+
+def _aba_call(robot: ej.ElasticRobot, state: ej.State) -> float:
+    """Seconds per ``pin.aba`` call on the robot's model at ``state``, fastest of five passes."""
+    import pinocchio as pin
+
+    model, data = robot.model, robot.model.createData()
+    q, v = state.q, np.zeros(robot.n)
+
+    def calls() -> None:
+        for _ in range(20000):
+            pin.aba(model, data, q, v, v)
+
+    return per_call(calls, 20000)
 
 
 if __name__ == "__main__":

@@ -19,18 +19,25 @@ with the new velocities), the project's default scheme. The point forces of a
 contact schedule enter as body wrenches in ``xfrc_applied``: the force at the
 body's centre of mass plus the moment ``(p - c) x F`` of its lever arm.
 
+:class:`MuJoCoElastic` steps one model from Python as ``simulate`` does (the
+project's controller, monitors and sensor model in the loop);
+:class:`MuJoCoRollout` steps many variants with MuJoCo's batch runner
+``mujoco.rollout``, the PD law of eq. 22 vectorised in numpy between calls.
+
 Requires the ``bench`` extra (``pip install -e ".[bench]"``).
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from elasticjoint import ElasticRobot, Measurement
+from elasticjoint.sensors import SensorModel, SensorReader
 
 try:
     import mujoco
@@ -180,6 +187,8 @@ class MuJoCoElastic:
         schedule: Any = (),
         control_period: float = 1e-3,
         substeps_inside: bool = True,
+        monitors: Sequence[Any] = (),
+        sensors: SensorModel | None = None,
     ) -> tuple[np.ndarray, np.ndarray, float]:
         """Simulate; return (t, q log at the control instants, wall time of the loop [s]).
 
@@ -193,6 +202,12 @@ class MuJoCoElastic:
                 the contact wrenches held over the period (evaluated at its midpoint with
                 the lever arm of its start); False: one ``mj_step`` per plant step from
                 Python, the wrenches re-evaluated before every step (the project's forcing).
+            monitors: objects with ``name`` and ``update(t, measurement, tau_m)`` (the
+                project's monitors), updated at every control instant with the measurement
+                the controller sees and the torque held over the period that ended; their
+                outputs are kept in :attr:`signals` by name.
+            sensors: the measurement model (the project's
+                :class:`~elasticjoint.sensors.SensorReader` draws the noise; default ideal).
         """
         m, d = self.model, self.data
         h = self.plant_step
@@ -203,16 +218,31 @@ class MuJoCoElastic:
         lq, ld, rq, rd = self.link_qpos, self.link_dof, self.rotor_qpos, self.rotor_dof
         K = self.robot.joint_stiffness
         qlog = np.empty((periods + 1, self.n))
+        for mon in monitors:
+            reset = getattr(mon, "reset", None)
+            if callable(reset):
+                reset()
+        updates = [mon.update for mon in monitors]
+        logs: list[list[Any]] = [[] for _ in monitors]
+        measure = None if sensors is None or sensors.is_ideal else SensorReader(sensors).measure
+        tau_prev = np.zeros(self.n)
         step = mujoco.mj_step
         start = time.perf_counter()
         for k in range(periods + 1):
             t_k = k * control_period
-            q, theta = d.qpos[lq].copy(), d.qpos[rq].copy()
-            meas = Measurement(t_k, q, d.qvel[ld].copy(), theta, d.qvel[rd].copy(), K * (theta - q))
+            q, theta = d.qpos[lq], d.qpos[rq]
             qlog[k] = q
+            if measure is None:
+                meas = Measurement(t_k, q, d.qvel[ld], theta, d.qvel[rd], K * (theta - q))
+            else:
+                meas = measure(t_k, q, d.qvel[ld], theta, d.qvel[rd], K * (theta - q))
+            command = controller(t_k, meas)
+            for update, log in zip(updates, logs, strict=True):
+                log.append(update(t_k, meas, tau_prev))
             if k == periods:
                 break
-            d.qfrc_applied[rd] = controller(t_k, meas)
+            d.qfrc_applied[rd] = command
+            tau_prev = command
             if substeps_inside:
                 self._apply_contacts(terms, t_k + 0.5 * control_period)
                 step(m, d, substeps)
@@ -221,4 +251,141 @@ class MuJoCoElastic:
                     self._apply_contacts(terms, t_k + i * h)
                     step(m, d)
         wall = time.perf_counter() - start
+        self.signals = {mon.name: np.asarray(log) for mon, log in zip(monitors, logs, strict=True)}
         return np.arange(periods + 1) * control_period, qlog, wall
+
+
+class MuJoCoRollout:
+    """Variants of the elastic-joint robot stepped by MuJoCo's batch runner, ``mujoco.rollout``.
+
+    One MJCF model per distinct motor layer (the variants' frictions), one
+    :class:`MjData` per thread. :meth:`run` calls ``Rollout.rollout`` once per
+    control period with the state of every variant in and out, ``nstep`` =
+    ``T_c / h`` physics steps, and the motor torques (``qfrc_applied`` on the
+    rotor dofs, held over the period) from the PD law of eq. 22 evaluated in
+    numpy on all variants at once from the tables of the project's
+    :class:`~elasticjoint.control.MotorPDController` objects. No contacts, no
+    sensor noise, no monitor.
+
+    Args:
+        robots: one robot per variant (one Pinocchio model; motor layers may differ).
+        plant_step: MuJoCo's timestep [s].
+        nthread: threads of the rollout pool (one ``MjData`` each).
+    """
+
+    def __init__(self, robots: Sequence[ElasticRobot], plant_step: float = 1e-4, nthread: int = 2) -> None:
+        from mujoco import rollout  # noqa: F401  (checks the module is there)
+
+        built: list[tuple[ElasticRobot, MuJoCoElastic]] = []
+        self.models = []
+        for r in robots:
+            same = next(
+                (
+                    e
+                    for known, e in built
+                    if np.array_equal(known.motor_inertia, r.motor_inertia)
+                    and np.array_equal(known.joint_stiffness, r.joint_stiffness)
+                    and repr(known.motor_friction) == repr(r.motor_friction)
+                ),
+                None,
+            )
+            if same is None:
+                same = MuJoCoElastic(r, plant_step, "euler")
+                built.append((r, same))
+            self.models.append(same.model)
+        self.distinct = len(built)
+        self.peer = built[0][1]
+        m = self.peer.model
+        self.nthread = int(nthread)
+        self.datas = [mujoco.MjData(m) for _ in range(max(1, self.nthread))]
+        self.spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self.nstate = mujoco.mj_stateSize(m, self.spec)
+        qpos0 = mujoco.mj_stateSize(m, int(mujoco.mjtState.mjSTATE_TIME))
+        qvel0 = mujoco.mj_stateSize(m, int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS))
+        p = self.peer
+        self.q_idx, self.theta_idx = qpos0 + p.link_qpos, qpos0 + p.rotor_qpos
+        self.dtheta_idx = qvel0 + p.rotor_dof
+        self.rotor_dof = p.rotor_dof
+        self.plant_step = plant_step
+        self.n = p.n
+
+    def states(self, states: Sequence[Any]) -> np.ndarray:
+        """The MuJoCo state vectors (V, nstate) of the project's initial states."""
+        out = np.empty((len(states), self.nstate))
+        for v, s in enumerate(states):
+            self.peer.set_state(s)
+            mujoco.mj_getState(self.peer.model, self.peer.data, out[v], self.spec)
+        return out
+
+    def run(
+        self, duration: float, states: Sequence[Any], controllers: Sequence[Any], control_period: float = 1e-3
+    ) -> tuple[np.ndarray, float]:
+        """Simulate every variant; return (q log (periods + 1, V, n), wall time of the loop [s]).
+
+        Args:
+            duration: [s], a whole number of control periods.
+            states: each variant's initial :class:`~elasticjoint.State`.
+            controllers: each variant's :class:`~elasticjoint.control.MotorPDController`
+                (its gains and tables of ``tau_d``, ``theta_d``, ``dtheta_d`` on the control grid).
+            control_period: [s], a whole number of plant steps.
+        """
+        from mujoco import rollout
+
+        V, n = len(states), self.n
+        substeps = int(round(control_period / self.plant_step))
+        periods = int(round(duration / control_period))
+        laws, which = [], []
+        for c in controllers:
+            j = next((i for i, u in enumerate(laws) if _same_law(u, c)), None)
+            if j is None:
+                laws.append(c)
+                j = len(laws) - 1
+            which.append(j)
+        if len(laws) == 1:
+            tau_d, theta_d, dtheta_d = laws[0].tau_d, laws[0].theta_d, laws[0].dtheta_d
+        else:
+            w = np.array(which)
+            tau_d, theta_d, dtheta_d = (
+                np.stack([getattr(u, k) for u in laws], axis=1)[:, w]
+                for k in ("tau_d", "theta_d", "dtheta_d")
+            )
+        kp = np.stack([c.kp for c in controllers])
+        kd = np.stack([c.kd for c in controllers])
+        S = self.states(states)
+        out = np.empty((V, substeps, self.nstate))
+        ctrl = np.zeros((V, substeps, self.peer.model.nv))
+        qlog = np.empty((periods + 1, V, n))
+        q_idx, th_idx, dth_idx, rd = self.q_idx, self.theta_idx, self.dtheta_idx, self.rotor_dof
+        chunk = max(1, -(-V // max(1, self.nthread)))  # one chunk per thread: the fastest measured
+        spec = int(mujoco.mjtState.mjSTATE_QFRC_APPLIED)
+        with rollout.Rollout(nthread=self.nthread) as pool:
+            roll = pool.rollout
+            models, datas = self.models, self.datas
+            start = time.perf_counter()
+            for k in range(periods + 1):
+                qlog[k] = S[:, q_idx]
+                if k == periods:
+                    break
+                tau = tau_d[k] + kp * (theta_d[k] - S[:, th_idx]) + kd * (dtheta_d[k] - S[:, dth_idx])
+                ctrl[:, :, rd] = tau[:, None, :]
+                roll(
+                    models,
+                    datas,
+                    S,
+                    ctrl,
+                    control_spec=spec,
+                    nstep=substeps,
+                    skip_checks=True,
+                    state=out,
+                    chunk_size=chunk,
+                )
+                S[...] = out[:, -1]
+            wall = time.perf_counter() - start
+        return qlog, wall
+
+
+def _same_law(a: Any, b: Any) -> bool:
+    """Two PD controllers with the same tables (so the same command for the same state)."""
+    return a is b or all(
+        np.array_equal(getattr(a, k), getattr(b, k)) for k in ("tau_d", "theta_d", "dtheta_d")
+    )
