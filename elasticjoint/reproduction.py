@@ -100,6 +100,20 @@ REPORT_CLAIMS: dict[str, CaseClaims] = {
         },
         ("torque_noise",),
     ),
+    "encoder-noise-original": CaseClaims(
+        {letter: Claim(_NOISE_CROSSINGS, None) for letter in ("A", "C", "E")},
+        ("encoder_noise_original",),
+    ),
+    "torque-noise-original": CaseClaims(
+        {
+            "A": Claim("residual as in the ideal case", False),
+            "B": Claim("collision recognised", True),
+            "C": Claim("residual as in the ideal case", False),
+            "E": Claim("residual as in the ideal case", False),
+            "F": Claim("collision recognised", True),
+        },
+        ("torque_noise_original",),
+    ),
     "no-friction-model": CaseClaims(
         {
             "A": Claim("no significant change from the ideal profile", False),
@@ -283,10 +297,58 @@ def _explain_encoder_noise(name: str, case: Mapping[str, Any], summary: Mapping[
     return text
 
 
+def _quiet_of(summary: Mapping[str, Any], name: str) -> float | None:
+    case = summary["cases"].get(name)
+    return None if case is None else _quiet_max(case)
+
+
+def _explain_torque_noise_original(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    params, mon = case["parameters"], _monitor(case)
+    sensors = params["sensors"]
+    quiet = _quiet_max(case)
+    text = (
+        f"This case follows the report's own model: the noise, gamma = {sensors['torque']:g}, multiplies the plant's "
+        f"elastic torque itself, K_J (theta - q)(1 + gamma n), with one standard normal n shared by the joints and held "
+        f"{_fmt(sensors['hold'])} s; the residual takes its elastic energy from the encoders and the report's friction "
+        "sign. Such a disturbance reaches the energy balance only through the power it injects, (q' - theta')^T "
+        "delta_tau, tiny because q' and theta' nearly agree: max |sigma| outside contacts and settling = "
+        f"{_against_eps(quiet, mon['threshold'])}."
+    )
+    physical, ideal = _quiet_of(summary, "torque-noise"), _quiet_of(summary, "ideal")
+    if physical is not None:
+        text += (
+            f" The physical torque sensors of the case torque-noise, read by a residual that takes its elastic "
+            f"energy from them, give {_fmt(physical)} W"
+        )
+        text += f", and the ideal case {_fmt(ideal)} W." if ideal is not None else "."
+    variant = case.get("variants", {}).get("sigma_physical")
+    if variant is not None:
+        text += f" With the physical friction sign (sigma_physical): {_fmt(variant['max_abs_quiet'])} W."
+    return text
+
+
+def _explain_encoder_noise_original(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
+    params, mon = case["parameters"], _monitor(case)
+    sensors = params["sensors"]
+    quiet = _quiet_max(case)
+    text = (
+        f"This case follows the report's own model: the encoders read q (1 + gamma n) and theta (1 + gamma n), "
+        f"gamma = {sensors['encoder']:g}, with one number n shared by the joints and held {_fmt(sensors['hold'])} s, "
+        "and these readings also drive the plant's elastic torque; the velocities carry no noise. The residual's "
+        "elastic energy 0.5 (theta - q)^T K_J (theta - q) and the motor work tau_m^T (theta_k - theta_(k-1)) jump "
+        "with every new n: max |sigma| outside contacts and settling = "
+        f"{_against_eps(quiet, mon['threshold'])}, false positives for {_fmt(case['false_positive_time'])} s."
+    )
+    physical = _quiet_of(summary, "encoder-noise")
+    if physical is not None:
+        text += f" The physical encoders of the case encoder-noise (independent noise per sample) give {_fmt(physical)} W."
+    return text
+
+
 def _explain_solver(name: str, case: Mapping[str, Any], summary: Mapping[str, Any]) -> str:
     params, mon = case["parameters"], _monitor(case)
     return (
-        "The report's Simulink model used a variable-step solver with relative tolerance 1e-3, "
+        "The report's Simulink model ran a fixed-step solver with a 1 ms step (PARAMETERS.md), "
         f"so its 'ideal' residual was not exactly zero either. Here the plant is the fixed-step "
         f"'{params.get('integrator', '?')}' integrator at {1.0 / params['plant_step']:g} Hz and the monitor runs "
         f"at {1.0 / params['control_period']:g} Hz; its motor work over a control period is exact for the "
@@ -332,6 +394,8 @@ EXPLANATIONS: dict[str, Callable[[str, Mapping[str, Any], Mapping[str, Any]], st
     "friction_sign": _explain_friction_sign,
     "torque_noise": _explain_torque_noise,
     "encoder_noise": _explain_encoder_noise,
+    "torque_noise_original": _explain_torque_noise_original,
+    "encoder_noise_original": _explain_encoder_noise_original,
     "solver": _explain_solver,
     "no_friction": _explain_no_friction,
     "ramp": _explain_ramp,

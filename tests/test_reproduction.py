@@ -212,17 +212,17 @@ def test_cases_are_rendered_as_the_summary_lists_them(summary, monkeypatch):
     del s["cases"]["encoder-noise"]
     text = render_reproduction(s)
     assert "### `encoder-noise`" not in text and "`encoder-noise`" not in text
-    s["cases"]["torque-noise-original"] = copy.deepcopy(summary["cases"]["torque-noise"])
-    row_a = table_row(render_reproduction(s), "torque-noise-original", "A")
+    s["cases"]["torque-noise-copy"] = copy.deepcopy(summary["cases"]["torque-noise"])
+    row_a = table_row(render_reproduction(s), "torque-noise-copy", "A")
     assert "agrees" not in row_a and "differs" not in row_a  # no claims yet
-    monkeypatch.setitem(REPORT_CLAIMS, "torque-noise-original", CaseClaims(
+    monkeypatch.setitem(REPORT_CLAIMS, "torque-noise-copy", CaseClaims(
         {"A": Claim("residual as in the ideal case", False), "B": Claim("collision recognised", True)},
         ("torque_noise",),
     ))
     text = render_reproduction(s)
-    section = text.split("### `torque-noise-original`", 1)[1]
-    assert table_row(text, "torque-noise-original", "A").rstrip().endswith("| **differs** |")
-    assert table_row(text, "torque-noise-original", "B").rstrip().endswith("| agrees |")
+    section = text.split("### `torque-noise-copy`", 1)[1]
+    assert table_row(text, "torque-noise-copy", "A").rstrip().endswith("| **differs** |")
+    assert table_row(text, "torque-noise-copy", "B").rstrip().endswith("| agrees |")
     assert "sigma_encoders repeats the report's choice" in section
 
 
