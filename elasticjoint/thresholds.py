@@ -42,6 +42,8 @@ __all__ = [
     "THRESHOLD_DISTRIBUTIONS",
     "ThresholdFit",
     "block_maxima",
+    "window_maxima",
+    "check_calibration_data",
     "fit_threshold",
     "fit_thresholds",
 ]
@@ -121,6 +123,82 @@ def block_maxima(t: np.ndarray, values: np.ndarray, window: float, segment: np.n
     return np.concatenate(peaks)
 
 
+def window_maxima(t: np.ndarray, values: np.ndarray, window: float, quiet: np.ndarray | None = None) -> np.ndarray:
+    """Peak ``|values|`` of each whole window ``[k w, (k + 1) w)`` of one run, quiet windows only.
+
+    The per-run form of :func:`block_maxima` for pooling many short runs: the
+    windows sit on a fixed grid from ``t[0]`` (the same in every run), and a
+    window holding a sample where ``quiet`` is False (a contact and its
+    settling) is dropped whole, so each peak is that of ``w`` seconds of
+    collision-free signal.
+
+    Args:
+        t: sample times (N,) [s], evenly spaced.
+        values: (N,) or (N, k) signal.
+        window: block length ``w`` [s].
+        quiet: (N,) True where the signal is collision-free (default: everywhere).
+
+    Returns:
+        (W,) or (W, k) peaks, in time order.
+    """
+    t = np.asarray(t, dtype=float)
+    v = np.abs(np.asarray(values, dtype=float))
+    w = float(window)
+    if not (math.isfinite(w) and w > 0.0):
+        raise ParameterError("window", window, "must be > 0 [s]")
+    if t.size < 2:
+        return np.zeros((0,) + v.shape[1:])
+    k = np.floor((t - t[0]) / w + 1e-9).astype(np.int64)
+    whole = int(math.floor((t[-1] - t[0]) / w + 1e-9))
+    sel = k < whole
+    if quiet is not None:
+        loud = np.zeros(whole + 1, dtype=bool)
+        loud[k[~np.asarray(quiet, dtype=bool)]] = True
+        sel &= ~loud[k]
+    if not sel.any():
+        return np.zeros((0,) + v.shape[1:])
+    kk = k[sel]
+    bounds = np.flatnonzero(np.r_[True, np.diff(kk) != 0])
+    return np.maximum.reduceat(v[sel], bounds, axis=0)
+
+
+def check_calibration_data(
+    windows: int, window: float, rate_per_hour: float, *, min_windows: int = 20, max_extrapolation: float = 1000.0
+) -> float:
+    """Check that ``windows`` blocks of ``window`` seconds can support ``rate_per_hour``; return ``p``.
+
+    The rules of :func:`fit_threshold` (see the module docstring), usable before
+    any data exist: a campaign checks them from its number of runs.
+
+    Returns:
+        ``p = X w / 3600``, the exceedance probability per window.
+
+    Raises:
+        CalibrationError: too few windows, a rate of one alarm per window or more,
+            or a return period beyond ``max_extrapolation`` times the data's duration.
+    """
+    W, w, rate = int(windows), float(window), float(rate_per_hour)
+    duration = W * w
+    if W < min_windows:
+        raise CalibrationError(
+            f"only {W} collision-free windows of {w:g} s ({duration:g} s): the tail fit needs >= {min_windows} "
+            "(more data, or a shorter window)",
+            W,
+        )
+    p = rate * w / 3600.0
+    if p >= 1.0:
+        raise CalibrationError(f"rate {rate:g}/h is one alarm per window of {w:g} s or more: not a threshold", rate)
+    period = 3600.0 / rate
+    if period > max_extrapolation * duration:
+        raise CalibrationError(
+            f"a rate of {rate:g}/h (one alarm per {period:g} s) extrapolates {period / duration:.0f}x beyond the "
+            f"{duration:g} s of collision-free data; the limit is {max_extrapolation:g}x: give at least "
+            f"{period / max_extrapolation:g} s or a higher rate",
+            rate,
+        )
+    return p
+
+
 def _fit(distribution: str, peaks: np.ndarray) -> tuple[float, ...]:
     if distribution == "gumbel":
         return tuple(float(x) for x in stats.gumbel_r.fit(peaks))
@@ -161,23 +239,7 @@ def fit_threshold(
     peaks = np.asarray(peaks, dtype=float).ravel()
     W = peaks.size
     duration = W * w
-    if W < min_windows:
-        raise CalibrationError(
-            f"only {W} collision-free windows of {w:g} s ({duration:g} s): the tail fit needs >= {min_windows} "
-            "(more data, or a shorter window)",
-            W,
-        )
-    p = rate * w / 3600.0
-    if p >= 1.0:
-        raise CalibrationError(f"rate {rate:g}/h is one alarm per window of {w:g} s or more: not a threshold", rate)
-    period = 3600.0 / rate
-    if period > max_extrapolation * duration:
-        raise CalibrationError(
-            f"a rate of {rate:g}/h (one alarm per {period:g} s) extrapolates {period / duration:.0f}x beyond the "
-            f"{duration:g} s of collision-free data; the limit is {max_extrapolation:g}x: give at least "
-            f"{period / max_extrapolation:g} s or a higher rate",
-            rate,
-        )
+    p = check_calibration_data(W, w, rate, min_windows=min_windows, max_extrapolation=max_extrapolation)
     if np.ptp(peaks) <= 0.0:
         level = float(peaks[0])
         return ThresholdFit(level, level, level, confidence, rate, w, W, duration, p, distribution, (), level)

@@ -1,0 +1,378 @@
+"""Running a campaign: chunks of runs through the batch engine, spread over a Dask cluster.
+
+A campaign runs in two phases, each a list of chunks (``config.chunk`` runs,
+one :func:`~elasticjoint.simulation.simulate_runs` batch, one Dask task):
+
+1. the collision-free runs (the twins, or every run with ``contacts="none"``):
+   each chunk returns the window peaks of every residual component, saved as
+   ``DIR/.campaign/free-NNNNN.npz``; from all of them the thresholds are
+   calibrated (:func:`~elasticjoint.campaigns.calibration.calibrate`), or read
+   from an earlier campaign's ``calibration.json``;
+2. the runs with contacts, evaluated on the workers at those thresholds: each
+   chunk's rows are written as ``DIR/runs.parquet/contact-NNNNN.parquet`` as
+   it finishes; the twins' rows follow from their peaks.
+
+``DIR/runs.parquet`` is a Parquet dataset (a directory of files,
+``pandas.read_parquet`` reads it whole). A campaign started again with the same
+settings resumes: the chunks whose files exist are not run again (the
+settings are kept in ``DIR/campaign.json``; other settings are refused).
+
+The cluster: ``scheduler="local"`` starts a :class:`distributed.LocalCluster`
+of ``workers`` processes (one thread each) on this machine;
+``"tcp://HOST:PORT"`` sends the chunks to a running scheduler
+(``dask scheduler``, then ``dask worker tcp://HOST:PORT`` on each machine);
+``"sync"`` runs them in this process (no Dask).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ParameterError
+from ..experiments import prepare_run
+from ..simulation import simulate_runs
+from ..thresholds import check_calibration_data, window_maxima
+from .calibration import Calibration, calibrate, load_calibration
+from .detectors import component_matrix, parse_detector
+from .evaluation import COLUMNS, contact_run_rows, free_run_rows
+from .generator import CampaignConfig, base_scenario, campaign_robot, draw_run, run_scenario_of
+
+__all__ = ["CampaignResult", "run_campaign", "simulate_chunk", "chunks", "open_client", "read_runs"]
+
+_STATE = ".campaign"
+_RUNS = "runs.parquet"
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """What :func:`run_campaign` produced.
+
+    Attributes:
+        config: the settings.
+        out: the output directory.
+        calibration: the thresholds evaluated.
+        rows: ``runs.parquet`` as a frame.
+        simulated_seconds: simulated time of the runs this call simulated [s].
+        wall_time: this call's wall time [s]; sim_wall_time: of its simulation phases.
+        workers: Dask workers used (0: in this process).
+    """
+
+    config: CampaignConfig
+    out: Path
+    calibration: Calibration
+    rows: pd.DataFrame
+    simulated_seconds: float
+    wall_time: float
+    sim_wall_time: float
+    workers: int
+
+    @property
+    def throughput(self) -> float:
+        """Simulated seconds per wall second of the simulation phases."""
+        return self.simulated_seconds / self.sim_wall_time if self.sim_wall_time > 0 else float("nan")
+
+
+def chunks(config: CampaignConfig) -> list[list[int]]:
+    """The runs of each chunk, in order."""
+    return [list(range(i, min(i + config.chunk, config.runs))) for i in range(0, config.runs, config.chunk)]
+
+
+def _momentum_settling(config: CampaignConfig) -> float:
+    return base_scenario(config).monitor.momentum.settling_time
+
+
+def simulate_chunk(
+    config: CampaignConfig, phase: str, runs: Sequence[int], thresholds: dict[str, list[float]] | None = None
+) -> dict[str, Any]:
+    """Simulate one chunk (on a worker): its collision-free runs (``"free"``) or its runs with contacts (``"contact"``).
+
+    Returns:
+        ``"free"``: ``{"runs", "seeds", "counts", "peaks" (sum(counts), 1 + 2n), "wall", "simulated"}``;
+        ``"contact"``: ``{"rows": list of row dicts, "wall", "simulated"}``.
+    """
+    start = time.perf_counter()
+    robot = campaign_robot(config.robot)
+    n = robot.n
+    draws = [draw_run(config, i) for i in runs]
+    twin = phase == "free"
+    loaded = {config.robot: robot}
+    prepared = [prepare_run(run_scenario_of(config, d, twin=twin), _loaded=loaded) for d in draws]
+    results = simulate_runs([p.spec for p in prepared])
+    simulated = len(draws) * config.duration
+    if twin:
+        peaks = [window_maxima(r.t, component_matrix(r.signals, n), config.window) for r in results]
+        return {
+            "runs": np.asarray(runs, dtype=np.int64),
+            "seeds": np.asarray([d.noise_seed for d in draws], dtype=np.int64),
+            "counts": np.asarray([p.shape[0] for p in peaks], dtype=np.int64),
+            "peaks": np.concatenate(peaks) if peaks else np.zeros((0, 1 + 2 * n)),
+            "wall": time.perf_counter() - start,
+            "simulated": simulated,
+        }
+    if thresholds is None:
+        raise ParameterError("thresholds", None, "the runs with contacts need the calibrated thresholds")
+    eps = {k: np.asarray(v, dtype=float) for k, v in thresholds.items()}
+    settling = _momentum_settling(config)
+    rows: list[dict] = []
+    for d, r in zip(draws, results, strict=True):
+        rows.extend(contact_run_rows(config, d, r.t, r.signals, r.q, robot, eps, settling))
+    return {"rows": rows, "wall": time.perf_counter() - start, "simulated": simulated}
+
+
+# ------------------------------------------------------------------ the cluster
+@contextmanager
+def open_client(scheduler: str = "local", workers: int | None = None) -> Iterator[Any]:
+    """A Dask client: a LocalCluster of ``workers`` processes, or one connected to ``tcp://HOST:PORT``.
+
+    ``"sync"`` yields None (the chunks run in this process).
+
+    Raises:
+        ImportError: dask.distributed is not installed (the ``campaign`` extra).
+        ParameterError: the scheduler cannot be reached, or the value is unknown.
+    """
+    if scheduler == "sync":
+        yield None
+        return
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ImportError(
+            "campaigns on a cluster need dask.distributed: pip install 'elasticjoint[campaign]'"
+        ) from exc
+    if scheduler == "local":
+        count = int(workers) if workers is not None else (os.cpu_count() or 1)
+        if count < 1:
+            raise ParameterError("workers", workers, "must be >= 1")
+        cluster = LocalCluster(
+            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
+            silence_logs=40, env={"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"},
+        )
+        client = Client(cluster)
+        try:
+            yield client
+        finally:
+            client.close()
+            cluster.close()
+        return
+    if not scheduler.startswith("tcp://"):
+        raise ParameterError("scheduler", scheduler, "must be 'local', 'sync' or tcp://HOST:PORT")
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise ParameterError("scheduler", scheduler, f"cannot be reached ({type(exc).__name__}: {exc})") from exc
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def _worker_count(client: Any) -> int:
+    return 0 if client is None else len(client.scheduler_info().get("workers", {}))
+
+
+def _map(client: Any, tasks: list[tuple[int, tuple]], done: Callable[[int, dict], None]) -> None:
+    """Run ``simulate_chunk(*args)`` for each (chunk, args), calling ``done`` as each finishes."""
+    if client is None:
+        for chunk, args in tasks:
+            done(chunk, simulate_chunk(*args))
+        return
+    from distributed import as_completed
+
+    futures = {client.submit(simulate_chunk, *args, pure=False, key=f"campaign-{args[1]}-{chunk}-{time.time_ns()}"): chunk
+               for chunk, args in tasks}
+    for fut in as_completed(futures):
+        done(futures[fut], fut.result())
+
+
+# ------------------------------------------------------------------ files
+def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def _frame(rows: list[dict]) -> pd.DataFrame:
+    df = pd.DataFrame(rows, columns=list(COLUMNS))
+    df["detected"] = df["detected"].astype("boolean")
+    df["isolation_correct"] = df["isolation_correct"].astype("boolean")
+    return df
+
+
+def read_runs(out: str | Path) -> pd.DataFrame:
+    """``DIR/runs.parquet`` as one frame, sorted by run, twin, detector and contact."""
+    path = Path(out) / _RUNS
+    files = sorted(path.glob("*.parquet"))
+    if not files:
+        return _frame([])
+    df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    return df.sort_values(["run", "twin", "detector", "contact"], kind="stable", ignore_index=True)
+
+
+def _check_state(out: Path, config: CampaignConfig, calibration_file: str | None) -> None:
+    """Refuse to resume into a directory holding another campaign."""
+    meta = out / "campaign.json"
+    if not meta.exists():
+        return
+    try:
+        old = json.loads(meta.read_text())
+    except (OSError, ValueError) as exc:
+        raise ParameterError("out", str(out), f"holds an unreadable campaign.json ({exc})") from exc
+    mine = {"config": config.to_dict(), "calibration_file": calibration_file}
+    if {k: old.get(k) for k in mine} != mine:
+        diff = sorted(k for k in mine["config"] if old.get("config", {}).get(k) != mine["config"][k])
+        if old.get("calibration_file") != calibration_file:
+            diff.append("calibration")
+        raise ParameterError(
+            "out", str(out), f"holds another campaign (settings differ: {', '.join(diff)}); give a new directory"
+        )
+
+
+def preflight(config: CampaignConfig, calibration_file: str | Path | None) -> Calibration | None:
+    """Every check that can fail before anything is written: detectors, robot, rate, calibration file."""
+    for d in config.detectors:
+        parse_detector(d)
+    base_scenario(config)
+    campaign_robot(config.robot)
+    windows = config.runs * int(np.floor(config.duration / config.window + 1e-9))
+    if calibration_file is not None:
+        cal = load_calibration(calibration_file)
+        cal.check_for(config.robot, config.case, config.detectors)
+        return cal
+    # windows of the collision-free runs: the twins or the runs; the data must support the rate
+    check_calibration_data(windows, config.window, config.target_false_alarms_per_hour)
+    return None
+
+
+def run_campaign(
+    config: CampaignConfig,
+    out: str | Path,
+    *,
+    calibration: str | Path | None = None,
+    scheduler: str = "local",
+    workers: int | None = None,
+    progress: bool = True,
+    report: bool = True,
+) -> CampaignResult:
+    """Run (or resume) a campaign into ``out`` (see the module docstring).
+
+    Args:
+        config: the settings.
+        out: the output directory (created; an existing one must hold the same campaign).
+        calibration: an earlier campaign's ``calibration.json`` to evaluate instead of calibrating.
+        scheduler: ``"local"``, ``"sync"`` or ``"tcp://HOST:PORT"``.
+        workers: processes of the local cluster (default: one per core).
+        progress: a progress bar over the simulated runs.
+        report: write ``roc.png``, ``delays.png`` and ``report.md``.
+
+    Raises:
+        ParameterError: an unknown detector, an unreachable scheduler, a
+            calibration for another robot or case, a directory holding another campaign.
+        CalibrationError: the runs cannot support the target rate.
+    """
+    t_start = time.perf_counter()
+    out = Path(out)
+    cal_file = None if calibration is None else str(Path(calibration).resolve())
+    given = preflight(config, calibration)
+    _check_state(out, config, cal_file)
+    n = campaign_robot(config.robot).n
+    plan = chunks(config)
+    with open_client(scheduler, workers) as client:
+        nworkers = _worker_count(client)
+        out.mkdir(parents=True, exist_ok=True)
+        state, runs_dir = out / _STATE, out / _RUNS
+        state.mkdir(exist_ok=True)
+        runs_dir.mkdir(exist_ok=True)
+        _atomic_write(out / "campaign.json", lambda p: p.write_text(json.dumps(
+            {"config": config.to_dict(), "calibration_file": cal_file}, indent=2) + "\n"))
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=config.simulations, unit="run", desc=f"campaign {config.robot}/{config.case}")
+        simulated, sim_wall = 0.0, 0.0
+
+        def advance(k: int) -> None:
+            if bar is not None:
+                bar.update(k)
+
+        # phase 1: collision-free runs
+        free_path = lambda c: state / f"free-{c:05d}.npz"  # noqa: E731
+        todo = [(c, (config, "free", runs)) for c, runs in enumerate(plan) if not free_path(c).exists()]
+        advance(sum(len(plan[c]) for c in range(len(plan)) if free_path(c).exists()))
+
+        def save_free(c: int, res: dict) -> None:
+            nonlocal simulated
+            def write(p: Path) -> None:
+                with open(p, "wb") as fh:
+                    np.savez(fh, runs=res["runs"], seeds=res["seeds"], counts=res["counts"], peaks=res["peaks"])
+            _atomic_write(free_path(c), write)
+            simulated += res["simulated"]
+            advance(len(res["runs"]))
+
+        t0 = time.perf_counter()
+        _map(client, todo, save_free)
+        sim_wall += time.perf_counter() - t0 if todo else 0.0
+        free = [np.load(free_path(c)) for c in range(len(plan))]
+        peaks = np.concatenate([f["peaks"] for f in free])
+
+        # the thresholds
+        cal_path = state / "thresholds.json"
+        if given is not None:
+            cal = given
+        elif cal_path.exists():  # resumed: the thresholds the finished chunks were evaluated at
+            cal = load_calibration(cal_path)
+        else:
+            cal = calibrate(peaks, config.detectors, n=n, rate_per_hour=config.target_false_alarms_per_hour,
+                            window=config.window, robot=config.robot, case=config.case)
+            _atomic_write(cal_path, cal.write)
+        eps = {k: list(v.thresholds) for k, v in cal.detectors.items()}
+        eps_arr = {k: np.asarray(v) for k, v in eps.items()}
+
+        # the collision-free runs' rows
+        for c, f in enumerate(free):
+            path = runs_dir / f"free-{c:05d}.parquet"
+            if path.exists():
+                continue
+            rows: list[dict] = []
+            offsets = np.r_[0, np.cumsum(f["counts"])]
+            for i, run in enumerate(f["runs"]):
+                draw = draw_run(config, int(run))
+                rows.extend(free_run_rows(config, draw, f["peaks"][offsets[i] : offsets[i + 1]], n, eps_arr))
+            _atomic_write(path, lambda p, rows=rows: _frame(rows).to_parquet(p, index=False))
+
+        # phase 2: runs with contacts
+        if config.contacts == "random":
+            contact_path = lambda c: runs_dir / f"contact-{c:05d}.parquet"  # noqa: E731
+            todo = [(c, (config, "contact", runs, eps)) for c, runs in enumerate(plan) if not contact_path(c).exists()]
+            advance(sum(len(plan[c]) for c in range(len(plan)) if contact_path(c).exists()))
+
+            def save_contact(c: int, res: dict) -> None:
+                nonlocal simulated
+                _atomic_write(contact_path(c), lambda p: _frame(res["rows"]).to_parquet(p, index=False))
+                simulated += res["simulated"]
+                advance(len(plan[c]))
+
+            t0 = time.perf_counter()
+            _map(client, todo, save_contact)
+            sim_wall += time.perf_counter() - t0 if todo else 0.0
+        if bar is not None:
+            bar.close()
+    rows = read_runs(out)
+    _atomic_write(out / "calibration.json", cal.write)
+    result = CampaignResult(config, out, cal, rows, simulated, time.perf_counter() - t_start, sim_wall, nworkers)
+    if report:
+        from .report import write_report
+
+        write_report(result)
+    return result
+
