@@ -1,4 +1,4 @@
-"""The command line: ``elasticjoint reproduce | document | replay | list``.
+"""The command line: ``elasticjoint reproduce | document | replay | list | campaign | campaign-docs``.
 
 ``elasticjoint reproduce`` runs the report's cases and writes, into ``--out``:
 one PNG per figure of the report, one CSV log per run (one row per monitor
@@ -64,7 +64,79 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--threshold", type=float, default=None, help="detector threshold (default: from the log)")
 
     sub.add_parser("list", help="list the cases and the robots available")
+
+    cmp_ = sub.add_parser(
+        "campaign",
+        help="Monte-Carlo campaign: random contacts, thresholds for a false-alarm rate, ROC and delays",
+        description="Random runs with contacts and their collision-free twins, in chunks on a Dask cluster; "
+        "writes DIR/runs.parquet, DIR/calibration.json, DIR/roc.png, DIR/delays.png and DIR/report.md. "
+        "Started again with the same settings, a campaign resumes where it stopped. A cluster: start "
+        "'dask scheduler' on one machine and 'dask worker tcp://HOST:8786' on each, then pass "
+        "--scheduler tcp://HOST:8786.",
+    )
+    cmp_.add_argument("--robot", default="elbow3r", help="robot name (default: elbow3r)")
+    cmp_.add_argument("--case", default="torque-noise",
+                      help="the report's case whose sensors, friction, controller and monitors the runs take "
+                      "(default: torque-noise)")
+    cmp_.add_argument("--runs", type=int, required=True, metavar="N",
+                      help="motions; with --contacts random each gives a run with contacts and its twin")
+    cmp_.add_argument("--duration", type=float, default=10.0, metavar="S", help="seconds per run (default 10)")
+    cmp_.add_argument("--seed", type=int, default=0, metavar="K", help="the campaign's seed (default 0)")
+    cmp_.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    cmp_.add_argument("--contacts", choices=("random", "none"), default="random",
+                      help="random contacts with twins, or collision-free runs only (default: random)")
+    cmp_.add_argument("--target-false-alarms-per-hour", type=float, default=1.0, metavar="X",
+                      help="the rate the thresholds are calibrated for (default 1)")
+    cmp_.add_argument("--calibration", type=Path, metavar="FILE",
+                      help="evaluate the thresholds of an earlier campaign's calibration.json instead of calibrating")
+    cmp_.add_argument("--scheduler", default="local", metavar="local|sync|tcp://HOST:PORT",
+                      help="local: a LocalCluster on this machine (default); sync: this process; "
+                      "tcp://HOST:PORT: a running Dask scheduler")
+    cmp_.add_argument("--workers", type=int, default=None, metavar="W",
+                      help="processes of the local cluster (default: one per core)")
+    cmp_.add_argument("--detector", action="append", metavar="NAME",
+                      help="detector (repeatable): sigma, r, r_total, any(sigma,r), ... (default: those four)")
+    cmp_.add_argument("--chunk", type=int, default=50, metavar="C", help="runs per chunk (default 50)")
+    cmp_.add_argument("--contacts-per-run", type=int, default=1, metavar="K", help="contacts per run (default 1)")
+    cmp_.add_argument("--magnitude", type=float, nargs=2, default=(5.0, 40.0), metavar=("LOW", "HIGH"),
+                      help="range of the contact force [N] (default 5 40)")
+    cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    cdoc = sub.add_parser("campaign-docs", help="run the documented campaigns and write docs/CAMPAIGNS.md")
+    cdoc.add_argument("--output", "-o", type=Path, default=Path("docs/CAMPAIGNS.md"))
+    cdoc.add_argument("--work", type=Path, default=Path("out/campaigns"), help="campaign directories (default out/campaigns)")
+    cdoc.add_argument("--quick", action="store_true", help="small campaigns (a check of the pipeline, not the numbers)")
+    cdoc.add_argument("--workers", type=int, default=None, metavar="W", help="local Dask workers (default: one per core)")
     return parser
+
+
+def campaign_command(args: argparse.Namespace) -> None:
+    """``elasticjoint campaign``: build the config, run it, print the summary."""
+    from .campaigns import CampaignConfig, run_campaign, summarize
+
+    kwargs = {}
+    if args.detector:
+        kwargs["detectors"] = tuple(args.detector)
+    config = CampaignConfig(
+        robot=args.robot, case=args.case, runs=args.runs, duration=args.duration, seed=args.seed,
+        contacts=args.contacts, target_false_alarms_per_hour=args.target_false_alarms_per_hour,
+        chunk=args.chunk, contacts_per_run=args.contacts_per_run, magnitude=tuple(args.magnitude), **kwargs,
+    )
+    result = run_campaign(
+        config, args.out, calibration=args.calibration, scheduler=args.scheduler, workers=args.workers,
+        progress=not args.quiet,
+    )
+    table = summarize(result.rows)
+    for _, row in table.iterrows():
+        detected = row.get("detection_probability", float("nan"))
+        delay = row.get("delay_median", float("nan"))
+        print(
+            f"{row['detector']:<16} threshold {result.calibration.to_dict()['detectors'][row['detector']]['threshold']}  "
+            f"detected {100 * detected:5.1f} %  delay median {1e3 * delay:6.1f} ms  "
+            f"false alarms {row['false_alarms']} in {row['quiet_hours']:.3g} h"
+        )
+    print(f"simulated {result.simulated_seconds:g} s at {result.throughput:.1f} s per wall second "
+          f"({result.workers} workers); wrote {args.out}")
 
 
 def reproduce(
@@ -305,6 +377,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"wrote {path}")
         elif args.command == "list":
             _cmd_list()
+        elif args.command == "campaign":
+            campaign_command(args)
+        elif args.command == "campaign-docs":
+            from .campaigns.docs import write_campaign_docs
+
+            path = write_campaign_docs(args.output, args.work, quick=args.quick, workers=args.workers)
+            print(f"wrote {path}")
     except ElasticJointError as exc:
         print(f"elasticjoint: error: {exc}", file=sys.stderr)
         return 2

@@ -4,7 +4,7 @@ Per run (on the worker, from the residual signals and the contact intervals
 only, :func:`contact_run_rows`), per detector and contact:
 
 * ``detected``: the detector's statistic ``z`` (:mod:`~elasticjoint.campaigns.detectors`)
-  exceeds 1 at a sample in ``(start, end + settle]``; ``delay``: the first such
+  exceeds 1 at a sample in ``(start, end + detect_after]``; ``delay``: the first such
   sample minus ``start`` [s] (NaN if missed); ``peak``: the largest ``z`` there
   (the contact is detected at threshold scale ``s`` when ``peak > s``).
 * ``isolated_joint``: for a detector with a momentum leaf, :func:`~elasticjoint.monitors.momentum.isolate`
@@ -16,7 +16,8 @@ only, :func:`contact_run_rows`), per detector and contact:
   settled (from ``start + 5 / K_I`` to ``end``, every 10 ms; NaN for a
   contact shorter than that).
 * ``false_alarms``: windows of ``w`` seconds outside the contacts and their
-  settling in which the detector fires (``window_peaks > 1``), and
+  settling (``settle`` after each: alarms there are the contact's aftermath,
+  neither detections nor false alarms) in which the detector fires (``window_peaks > 1``), and
   ``quiet_time`` their total length [s]; carried by the run's first row only,
   so that sums over rows are totals.
 
@@ -102,7 +103,7 @@ def contact_run_rows(
     n = robot.n
     X = component_matrix(signals, n)
     quiet = quiet_mask(t, draw.contacts, config.settle)
-    windows = [(t > c.start) & (t <= c.end + config.settle) for c in draw.contacts]
+    windows = [(t > c.start) & (t <= c.end + config.detect_after) for c in draw.contacts]
     ident: dict[str, list[float]] = {}
     rows = []
     for name in config.detectors:

@@ -81,8 +81,12 @@ class CampaignConfig:
         segment: range of the duration of one move between waypoints [s].
         window: the block length of the false-alarm statistics [s] (an alarm is a
             window in which the detector fires).
-        settle: time after a contact's end still counted as the contact [s]
+        detect_after: time after a contact's end in which an alarm still detects it [s]
             (10 / K_I of the momentum residual: 0.2 s at 50 1/s).
+        settle: time after a contact's end left out of the false-alarm count [s]: the
+            residuals' decay and the arm's recovery (the report's gains give the 3R a
+            closed-loop pole at K_P / K_D = 3 rad/s; residual alarms from the
+            released arm's transient follow for about a second).
         start_margin: no contact starts before this time [s].
         chunk: runs per chunk (one batch of the engine, one task of the cluster).
     """
@@ -104,7 +108,8 @@ class CampaignConfig:
     amplitude: float = 0.5
     segment: tuple[float, float] = (1.0, 2.5)
     window: float = 0.25
-    settle: float = 0.2
+    detect_after: float = 0.2
+    settle: float = 1.0
     start_margin: float = 0.5
     chunk: int = 50
 
@@ -139,6 +144,8 @@ class CampaignConfig:
         if int(self.contacts_per_run) != self.contacts_per_run or self.contacts_per_run < 1:
             raise ParameterError("contacts_per_run", self.contacts_per_run, "must be a whole number >= 1")
         slot = (self.duration - self.start_margin) / self.contacts_per_run
+        if not (0.0 <= self.detect_after <= self.settle):
+            raise ParameterError("detect_after", self.detect_after, f"must be between 0 and settle ({self.settle:g} s)")
         need = min(self.pulse_duration[0], self.hold_duration[0]) + self.settle
         if self.contacts == "random" and slot < need:
             raise ParameterError(
@@ -314,11 +321,12 @@ def _contacts(config: CampaignConfig, rng: np.random.Generator, trajectory: Any,
         s0 = config.start_margin + j * slot
         profile = config.profiles[int(rng.integers(len(config.profiles)))]
         span = config.pulse_duration if profile == "pulse" else config.hold_duration
-        longest = slot - config.settle - 1e-3
-        dur = min(float(rng.uniform(*span)), longest)
-        start = float(rng.uniform(s0, s0 + slot - config.settle - dur))
-        start = round(start, 3) + 5e-4  # between two control instants: the open interval is unambiguous
-        end = start + round(dur, 3)
+        longest = slot - config.settle - 3e-3
+        dur = max(round(min(float(rng.uniform(*span)), longest), 3), 1e-3)
+        latest = s0 + slot - config.settle - dur - 2e-3
+        start = float(rng.uniform(s0, max(s0, latest)))
+        start = math.floor(start * 1e3) / 1e3 + 5e-4  # between two control instants: the open interval is unambiguous
+        end = start + dur
         point = surfaces.draw(rng)
         q = np.asarray(trajectory.q[min(int(round(start / (t[1] - t[0]))), t.size - 1)])
         pin.framesForwardKinematics(model, data, q)

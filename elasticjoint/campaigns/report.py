@@ -156,7 +156,8 @@ def report_markdown(result: CampaignResult, heading: str = "#", figures: str = "
            f" (pulses {1e3 * c.pulse_duration[0]:g}-{1e3 * c.pulse_duration[1]:g} ms, steps and ramps "
            f"{c.hold_duration[0]:g}-{c.hold_duration[1]:g} s), each with its collision-free twin" if c.contacts == "random" else "")
         + f". {n_free} collision-free runs; false alarms are counted in windows of {1e3 * c.window:g} ms outside "
-        f"the contacts and {1e3 * c.settle:g} ms after each.",
+        f"the contacts and {c.settle:g} s after each (a contact counts as detected by an alarm up to "
+        f"{1e3 * c.detect_after:g} ms after its end).",
         "",
         f"Simulated {result.simulated_seconds:g} s in {result.sim_wall_time:.1f} s of wall time "
         f"({result.throughput:.1f} simulated seconds per wall second, {result.workers or 'no'} Dask workers); "

@@ -1,0 +1,253 @@
+"""Campaigns: seeded draws, contact points on the collision geometry, calibration, evaluation, Dask, resume."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pinocchio as pin
+import pytest
+
+from elasticjoint.campaigns import (
+    CampaignConfig,
+    LinkSurfaces,
+    calibrate,
+    chunks,
+    component_names,
+    draw_run,
+    load_calibration,
+    parse_detector,
+    roc,
+    run_campaign,
+    simulate_chunk,
+    summarize,
+)
+from elasticjoint.campaigns.evaluation import quiet_mask
+from elasticjoint.cli import main
+from elasticjoint.errors import CalibrationError, ParameterError
+from elasticjoint.robot import load_robot
+from elasticjoint.thresholds import window_maxima
+
+SMALL = {"runs": 4, "duration": 3.0, "chunk": 2, "target_false_alarms_per_hour": 50.0}
+
+
+def test_same_seed_same_campaign_other_seed_other_draws():
+    a = CampaignConfig(seed=3, **SMALL)
+    b = CampaignConfig(seed=3, **{**SMALL, "chunk": 1})
+    c = CampaignConfig(seed=4, **SMALL)
+    for i in range(4):
+        assert draw_run(a, i).contacts == draw_run(b, i).contacts
+        assert draw_run(a, i).noise_seed == draw_run(b, i).noise_seed
+    p, q = CampaignConfig(robot="panda", seed=3, **SMALL), CampaignConfig(robot="panda", seed=3, **SMALL)
+    np.testing.assert_array_equal(draw_run(p, 2).trajectory.q, draw_run(q, 2).trajectory.q)
+    assert not np.array_equal(draw_run(p, 2).trajectory.q, draw_run(p, 3).trajectory.q)
+    assert [draw_run(a, i).contacts for i in range(4)] != [draw_run(c, i).contacts for i in range(4)]
+    seeds = {draw_run(a, i).noise_seed for i in range(4)}
+    assert len(seeds) == 4
+
+
+def test_contacts_lie_in_the_run_and_their_force_pushes_into_the_surface():
+    cfg = CampaignConfig(robot="panda", seed=5, runs=30, duration=4.0, contacts_per_run=2)
+    robot = load_robot("panda")
+    data = robot.model.createData()
+    profiles = set()
+    for i in range(cfg.runs):
+        d = draw_run(cfg, i)
+        assert len(d.contacts) == 2
+        for c in d.contacts:
+            profiles.add(c.profile)
+            assert cfg.start_margin <= c.start < c.end <= cfg.duration - cfg.settle + 1e-9
+            length = c.end - c.start
+            span = cfg.pulse_duration if c.profile == "pulse" else cfg.hold_duration
+            assert span[0] - 1.5e-3 <= length <= span[1] + 1.5e-3
+            assert cfg.magnitude[0] <= c.magnitude <= cfg.magnitude[1]
+            assert np.linalg.norm(c.force) == pytest.approx(c.magnitude)
+            q = d.trajectory.q[int(round(c.start / 1e-3))]
+            pin.framesForwardKinematics(robot.model, data, q)
+            normal_world = data.oMf[robot.frame_id(c.link)].rotation @ np.asarray(c.normal)
+            assert np.dot(c.force, normal_world) <= 1e-9  # into the surface
+        assert d.contacts[0].end + cfg.settle <= d.contacts[1].start + 1e-9  # disjoint slots
+        lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+        assert np.all(d.trajectory.q >= lo - 1e-9) and np.all(d.trajectory.q <= hi + 1e-9)
+    assert profiles == {"step", "ramp", "pulse"}
+
+
+def test_surface_points_of_the_3r_cylinders():
+    """Link 2 of the 3R is a cylinder of radius 0.1 m along x from 0 to 0.5 m: every point is on it."""
+    robot = load_robot("elbow3r")
+    s = LinkSurfaces(robot)
+    assert set(s.links) == {"link1", "link2", "link3"}
+    assert s.joints == {"link1": 1, "link2": 2, "link3": 3}
+    assert s.area("link2") == pytest.approx(2 * np.pi * 0.1 * 0.5 + 2 * np.pi * 0.1**2)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        p = s.draw(rng, "link2")
+        x, y, z = p.offset
+        rho = np.hypot(y, z)
+        side = abs(rho - 0.1) < 1e-9 and -1e-9 <= x <= 0.5 + 1e-9
+        cap = (abs(x) < 1e-9 or abs(x - 0.5) < 1e-9) and rho <= 0.1 + 1e-9
+        assert side or cap
+        assert np.linalg.norm(p.normal) == pytest.approx(1.0)
+
+
+def test_window_maxima_drops_windows_touching_a_contact():
+    t = np.arange(0, 2001) * 1e-3  # 2 s: 8 windows of 0.25 s
+    v = np.sin(7 * t)
+    peaks = window_maxima(t, v, 0.25)
+    assert peaks.shape == (8,)
+    assert peaks[0] == pytest.approx(np.abs(v[:250]).max())
+    quiet = ~((t > 0.6) & (t <= 0.8))  # touches window 2 (0.5-0.75) and 3 (0.75-1.0)
+    assert window_maxima(t, v, 0.25, quiet).shape == (6,)
+
+
+def test_calibration_hits_the_rate_on_gumbel_peaks():
+    """Window peaks drawn from a known Gumbel: the threshold is its quantile for the rate, per detector."""
+    from scipy import stats
+
+    rng = np.random.default_rng(1)
+    n, W, w = 2, 4000, 0.25
+    peaks = np.column_stack([stats.gumbel_r.rvs(loc=1.0 + c, scale=0.2, size=W, random_state=rng) for c in range(1 + 2 * n)])
+    cal = calibrate(peaks, ["sigma", "r", "any(sigma,r)"], n=n, rate_per_hour=1.0, window=w, robot="x", case="y")
+    p = 1.0 * w / 3600
+    assert cal.detectors["sigma"].thresholds[0] == pytest.approx(stats.gumbel_r.isf(p, 1.0, 0.2), rel=0.03)
+    # r: two components -> each above its own 1/h level about half as often; the union gives 1/h
+    eps_r = np.asarray(cal.detectors["r"].thresholds)
+    union = 1 - np.prod([stats.gumbel_r.cdf(e, 2.0 + c, 0.2) for c, e in enumerate(eps_r)])
+    assert union * 3600 / w == pytest.approx(1.0, rel=0.35)
+    assert np.all(eps_r > [stats.gumbel_r.isf(p, 2.0 + c, 0.2) for c in range(2)])
+    assert len(cal.detectors["any(sigma,r)"].thresholds) == 3
+    lo, hi = cal.detectors["sigma"].ci_low[0], cal.detectors["sigma"].ci_high[0]
+    assert lo < cal.detectors["sigma"].thresholds[0] < hi
+
+
+def test_calibration_refuses_what_the_data_cannot_support():
+    peaks = np.ones((30, 3)) + np.linspace(0, 1, 30)[:, None]
+    with pytest.raises(CalibrationError, match="0.001/h"):
+        calibrate(peaks, ["sigma"], n=1, rate_per_hour=1e-3, window=0.25, robot="x", case="y")
+    with pytest.raises(CalibrationError, match="windows"):
+        calibrate(peaks[:5], ["sigma"], n=1, rate_per_hour=10.0, window=0.25, robot="x", case="y")
+
+
+def test_detectors_and_bad_names():
+    assert parse_detector("any(sigma, r)").leaves == ("sigma", "r")
+    assert list(parse_detector("r_total").components(3)) == [4, 5, 6]
+    assert component_names(2) == ("sigma", "r_1", "r_2", "r_total_1", "r_total_2")
+    for bad in ("foo", "any(sigma)", "all(sigma,r)", "any(sigma,sigma)"):
+        with pytest.raises(ParameterError, match="detector"):
+            parse_detector(bad)
+    with pytest.raises(ParameterError, match="detector"):
+        CampaignConfig(detectors=("sigma", "nope"))
+
+
+def test_chunk_equals_runs_alone_and_twins_share_noise():
+    """A chunk's peaks do not depend on the chunking; a twin has the motion and noise of its run."""
+    cfg = CampaignConfig(seed=7, **SMALL)
+    both = simulate_chunk(cfg, "free", [0, 1])
+    alone = simulate_chunk(cfg, "free", [1])
+    k = both["counts"][0]
+    np.testing.assert_allclose(both["peaks"][k:], alone["peaks"], rtol=1e-9, atol=1e-12)
+    assert both["seeds"][1] == alone["seeds"][0] == draw_run(cfg, 1).noise_seed
+
+
+def test_quiet_mask_leaves_out_contacts_and_settling():
+    cfg = CampaignConfig(seed=2, **SMALL)
+    d = draw_run(cfg, 0)
+    t = np.arange(3001) * 1e-3
+    q = quiet_mask(t, d.contacts, cfg.settle)
+    c = d.contacts[0]
+    assert not q[(t > c.start) & (t <= c.end + cfg.settle)].any()
+    assert q[t <= c.start].all() and q[t > c.end + cfg.settle].all()
+
+
+@pytest.fixture(scope="module")
+def local_campaign(tmp_path_factory):
+    """A real LocalCluster with two worker processes, a few short runs."""
+    out = tmp_path_factory.mktemp("camp") / "c"
+    cfg = CampaignConfig(seed=11, **SMALL)
+    res = run_campaign(cfg, out, scheduler="local", workers=2, progress=False)
+    return cfg, out, res
+
+
+def test_local_cluster_campaign_files_and_numbers(local_campaign):
+    cfg, out, res = local_campaign
+    assert res.workers == 2
+    rows = pd.read_parquet(out / "runs.parquet")
+    for col in ("run", "seed", "detector", "threshold", "contact", "link", "magnitude", "profile", "detected",
+                "delay", "false_alarms", "quiet_time"):
+        assert col in rows.columns
+    n_det = len(cfg.detectors)
+    assert len(rows) == 2 * cfg.runs * n_det  # one contact per run, and one twin row per detector
+    twins = rows[rows["twin"]]
+    assert (twins["contact"] == "").all() and twins["detected"].isna().all()
+    contacts = rows[~rows["twin"]]
+    missed = contacts[~contacts["detected"].astype(bool)]
+    assert missed["delay"].isna().all()
+    hit = contacts[contacts["detected"].astype(bool)]
+    assert (hit["delay"] > 0).all() and (hit["delay"] <= hit["end"] - hit["start"] + cfg.detect_after).all()
+    assert (hit["peak"] > 1.0).all() and (missed["peak"] <= 1.0).all()
+    # quiet time: the twins' whole windows, and the contact runs' windows away from the contact
+    assert twins.groupby("detector")["quiet_time"].sum().iloc[0] == pytest.approx(cfg.runs * 12 * cfg.window)
+    cal = json.loads((out / "calibration.json").read_text())
+    assert cal["target_false_alarms_per_hour"] == 50.0
+    assert set(cal["detectors"]) == set(cfg.detectors)
+    assert len(cal["detectors"]["r"]["threshold"]) == 3 and isinstance(cal["detectors"]["sigma"]["threshold"], float)
+    lo, hi = cal["detectors"]["sigma"]["ci"]
+    assert lo < cal["detectors"]["sigma"]["threshold"] < hi
+    for name in ("roc.png", "delays.png", "report.md"):
+        assert (out / name).stat().st_size > 1000
+    table = summarize(rows)
+    assert set(table["detector"]) == set(cfg.detectors)
+    curve = roc(rows)
+    for _, g in curve.groupby("detector"):
+        assert np.all(np.diff(g["detection_probability"]) <= 1e-12)  # fewer detections as thresholds grow
+        assert np.all(np.diff(g["false_alarms_per_hour"]) <= 1e-12)
+
+
+def test_same_campaign_regardless_of_workers_and_chunks(local_campaign, tmp_path):
+    cfg, out, res = local_campaign
+    other = run_campaign(CampaignConfig(seed=11, **{**SMALL, "chunk": 3}), tmp_path / "sync", scheduler="sync",
+                         progress=False, report=False)
+    a = res.rows.drop(columns=["window_peaks", "threshold"])
+    b = other.rows.drop(columns=["window_peaks", "threshold"])
+    pd.testing.assert_frame_equal(a, b, rtol=1e-9)
+    for k, v in res.calibration.detectors.items():
+        np.testing.assert_allclose(v.thresholds, other.calibration.detectors[k].thresholds, rtol=1e-9)
+
+
+def test_resume_runs_only_missing_chunks(local_campaign, tmp_path):
+    cfg = CampaignConfig(seed=11, **SMALL)
+    out = tmp_path / "r"
+    first = run_campaign(cfg, out, scheduler="sync", progress=False, report=False)
+    (out / "runs.parquet" / "contact-00001.parquet").unlink()  # an interrupted campaign: one chunk missing
+    again = run_campaign(cfg, out, scheduler="sync", progress=False, report=False)
+    assert again.simulated_seconds == pytest.approx(len(chunks(cfg)[1]) * cfg.duration)
+    pd.testing.assert_frame_equal(first.rows, again.rows)
+    with pytest.raises(ParameterError, match="another campaign"):
+        run_campaign(CampaignConfig(seed=12, **SMALL), out, scheduler="sync", progress=False)
+
+
+def test_held_out_calibration_and_wrong_calibration(local_campaign, tmp_path):
+    cfg, out, _ = local_campaign
+    held = CampaignConfig(seed=99, contacts="none", **{**SMALL, "runs": 2})
+    res = run_campaign(held, tmp_path / "h", calibration=out / "calibration.json", scheduler="sync", progress=False)
+    assert (res.rows["contact"] == "").all() and len(res.rows) == 2 * len(cfg.detectors)
+    assert load_calibration(tmp_path / "h" / "calibration.json").detectors["r"].thresholds == pytest.approx(
+        load_calibration(out / "calibration.json").detectors["r"].thresholds)
+    with pytest.raises(ParameterError, match="case 'torque-noise', not 'ideal'"):
+        run_campaign(CampaignConfig(case="ideal", **SMALL), tmp_path / "x", calibration=out / "calibration.json",
+                     scheduler="sync", progress=False)
+    assert not (tmp_path / "x").exists()
+
+
+def test_cli_bad_input_leaves_nothing(tmp_path, capsys):
+    d = tmp_path / "bad"
+    assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--detector", "sigmaa", "--quiet"]) == 2
+    assert "sigmaa" in capsys.readouterr().err
+    assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--quiet",
+                 "--target-false-alarms-per-hour", "0.001"]) == 2
+    assert "0.001" in capsys.readouterr().err
+    assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--quiet",
+                 "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert "tcp://127.0.0.1:9" in capsys.readouterr().err
+    assert not d.exists()
