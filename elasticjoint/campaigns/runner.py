@@ -154,7 +154,7 @@ def open_client(scheduler: str = "local", workers: int | None = None) -> Iterato
         if count < 1:
             raise ParameterError("workers", workers, "must be >= 1")
         cluster = LocalCluster(
-            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=None,
+            n_workers=count, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=40, env={"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"},
         )
         client = Client(cluster)
