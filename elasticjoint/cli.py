@@ -453,6 +453,7 @@ def _cmd_list() -> None:
         print(f"  {name:<22} section {s.section:<6} figures {figs:<8} {s.title}")
     for name, members in CASE_GROUPS.items():
         print(f"  {name:<22} = {', '.join(members)}")
+    print(f"  {BODY_CONTACT_CASE:<22} compliant human-body contacts and reactions (not part of all)")
     print("robots:", ", ".join(available_robots()))
 
 
