@@ -252,7 +252,11 @@ class EnergyResidual:
         arrays (a batch of runs, each row its own run) gives ``sigma`` of
         every row, (V,), with the same operations row by row.
         """
-        if np.ndim(getattr(measurement, "q", None)) == 2 or self._rows is not None:
+        try:
+            batch = measurement.q.ndim == 2
+        except AttributeError:  # not a measurement: check_sample names what is wrong
+            batch = False
+        if batch or self._rows is not None:
             return self._update_rows(t, measurement, tau_m)
         check_sample(t, measurement, tau_m, self.n, self._t)
         # energy(measurement) and friction.power(dtheta), written out: this runs at the control rate

@@ -411,7 +411,11 @@ class MomentumResidual:
         A measurement of (V, n) arrays (a batch of runs, each row its own run)
         gives ``r`` of every row, (V, n), with the same operations row by row.
         """
-        if np.ndim(getattr(measurement, "q", None)) == 2 or self._rows is not None:
+        try:
+            batch = measurement.q.ndim == 2
+        except AttributeError:  # not a measurement: check_sample names what is wrong
+            batch = False
+        if batch or self._rows is not None:
             return self._update_rows(t, measurement, tau_m)
         check_sample(t, measurement, tau_m, self.n, self._t)
         # momentum() and known_torque() written into the buffer: this runs at the control rate
@@ -445,7 +449,12 @@ class MomentumResidual:
             r = self._a * self.r
             r += self._w @ self._buf
         # the current slots are scratch until here: refuse a sample whose products overflow, state unchanged
-        if not (math.isfinite(float(self._cur.sum())) and math.isfinite(float(r.sum()))):
+        # (a non-finite p_k, h_k or x_k reaches r through W, whose coefficients on them are nonzero)
+        if self._t is None:  # the first sample's slots become the next one's previous ones: all checked
+            size = momentum0.dot(momentum0) + self._cur.dot(self._cur)
+        else:
+            size = r.dot(r)
+        if not math.isfinite(size):
             raise MeasurementError("measurement", f"t={t!r}", "gives a non-finite momentum or residual (values too large)")
         if self._t is None:
             self.momentum0 = momentum0
