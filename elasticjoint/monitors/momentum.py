@@ -166,6 +166,10 @@ class MomentumResidual:
     :class:`~elasticjoint.errors.MeasurementError` and changes nothing.
     """
 
+    #: The rigid-body terms of the last batch sample, shared by the momentum residuals that receive the
+    #: same Measurement object in turn: (measurement, model, M q', C^T q' - g).
+    _last_rows: tuple | None = None
+
     def __init__(
         self,
         robot: ElasticRobot,
@@ -307,14 +311,23 @@ class MomentumResidual:
             free.gravity = pin.Motion.Zero()
             pools = self._pools = (pin.ModelPool(free, 1), pin.ModelPool(model, 1), np.zeros((V, n)), np.empty((V, n)))
         free_pool, pool, zeros, g = pools
-        rnea = pin.rneaInParallel
-        rnea(1, free_pool, Q.T, zeros.T, DQ.T, P.T)
-        rnea(1, pool, Q.T, zeros.T, zeros.T, g.T)
-        coriolis, C = pin.computeCoriolisMatrix, self._coriolis_rows(V)
-        for v in range(V):
-            C[v] = coriolis(model, data, Q[v], DQ[v])
-        np.matmul(DQ[:, None, :], C, out=H[:, None, :])
-        H -= g
+        shared = MomentumResidual._last_rows
+        if shared is not None and shared[0] is measurement and shared[1] is model and shared[2].shape == P.shape:
+            # the same sample of the same rows just went through another momentum residual (the link and
+            # the total variants of one batch): its rigid-body terms M q' and C^T q' - g are the same
+            np.copyto(P, shared[2])
+            np.copyto(H, shared[3])
+        else:
+            rnea = pin.rneaInParallel
+            rnea(1, free_pool, Q.T, zeros.T, DQ.T, P.T)
+            rnea(1, pool, Q.T, zeros.T, zeros.T, g.T)
+            coriolis, C = pin.computeCoriolisMatrix, self._coriolis_rows(V)
+            for v in range(V):
+                C[v] = coriolis(model, data, Q[v], DQ[v])
+            np.matmul(DQ[:, None, :], C, out=H[:, None, :])
+            H -= g
+            # kept with the measurement object itself (which a batch passes unchanged to every monitor)
+            MomentumResidual._last_rows = (measurement, model, P.copy(), H.copy())
         if self._total:
             np.copyto(X, DTH)
         else:
