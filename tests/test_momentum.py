@@ -335,3 +335,17 @@ def test_figure_sigma_beside_r_phase_by_phase():
     assert titles[1].startswith("D: sigma misses, r detects") and "isolated link 2" in titles[3]
     assert len(fig.axes[4].lines) >= 3  # r_1..r_3 (and their thresholds)
     assert had_pyplot or "matplotlib.pyplot" not in sys.modules
+
+
+@pytest.mark.parametrize("variant", ["link", "total"])
+def test_a_refused_first_batch_leaves_room_for_another_batch_size(variant):
+    robot = load_robot("elbow3r")
+    mon, ref = MomentumResidual(robot, variant=variant), MomentumResidual(robot, variant=variant)
+    q = np.tile([0.3, -0.5, 0.9], (3, 1))
+    zeros = np.zeros((3, 3))
+    with np.errstate(all="ignore"), pytest.raises(MeasurementError, match="non-finite momentum"):
+        mon.update(0.0, Measurement(0.0, q, np.full((3, 3), 1e160), q, zeros, zeros), zeros)
+    m2 = Measurement(0.0, q[:2], np.full((2, 3), 0.1), q[:2], np.zeros((2, 3)), np.zeros((2, 3)))
+    for t in (0.0, 1e-3):
+        np.testing.assert_array_equal(mon.update(t, m2, np.ones((2, 3))), ref.update(t, m2, np.ones((2, 3))))
+    assert mon.snapshot()["buf"].shape == (2, 21)

@@ -295,7 +295,7 @@ class MomentumResidual:
         if len(members) != V:
             raise MeasurementError("q", measurement.q.shape, f"must have {len(members)} rows, one per stacked monitor")
         model, data, Q, DQ, DTH = self._model, self._data, measurement.q, measurement.dq, measurement.dtheta
-        if self._row_buf is None:
+        if self._row_buf is None or self._row_buf.shape[0] != V:  # (a refused first batch may have had other rows)
             self._row_buf = np.zeros((V, 7 * n))
         buf = self._row_buf
         P, H, X = buf[:, :n], buf[:, n : 2 * n], buf[:, 2 * n : 3 * n]
@@ -341,6 +341,7 @@ class MomentumResidual:
             r = np.zeros((V, n))
         else:
             period = t - self._t
+            kept = (self._a, self._w, self._period, buf[:, 6 * n :].copy() if self._total else None)
             if abs(period - self._period) > 1e-9 * period:
                 weights = [_weight_matrix(m.gain, m._b, m._viscous, m._total, period) for m in members]
                 self._a = np.stack([w[0] for w in weights])
@@ -352,6 +353,7 @@ class MomentumResidual:
             r += np.matmul(self._w, buf[:, :, None])[:, :, 0]
         if not (math.isfinite(float(buf[:, : 3 * n].sum())) and math.isfinite(float(r.sum()))):
             cur = np.isfinite(buf[:, : 3 * n]).all(axis=1) & np.isfinite(r).all(axis=1)
+            self._undo(buf[:, : 3 * n], buf[:, 3 * n : 6 * n], buf[:, 6 * n :], None if self._t is None else kept)
             raise MeasurementError(
                 "measurement", f"row {int(np.flatnonzero(~cur)[0])}", "gives a non-finite momentum or residual"
             )
@@ -400,6 +402,15 @@ class MomentumResidual:
         return h
 
     # ---------------------------------------------------------------- update
+    def _undo(self, cur: np.ndarray, prev: np.ndarray, tau: np.ndarray, kept: tuple | None) -> None:
+        """Back to the state before a refused sample: the current slots equal the previous ones after
+        every accepted sample; ``kept`` holds the weights and the held torque the sample replaced."""
+        np.copyto(cur, prev)
+        if kept is not None:
+            self._a, self._w, self._period, held = kept
+            if held is not None:
+                np.copyto(tau, held)
+
     def _weights(self, period: float) -> None:
         """``a = exp(-K_I T)`` and ``W`` with ``W buf = (1 - a) u_k / T`` (module docstring)."""
         self._a, self._w = _weight_matrix(self.gain, self._b, self._viscous, self._total, period)
@@ -438,6 +449,7 @@ class MomentumResidual:
             r = self._zeros.copy()
         else:
             period = t - self._t
+            kept = (self._a, self._w, self._period, self._tau.copy() if self._total else None)
             if abs(period - self._period) > 1e-9 * period:  # sample times k T differ in the last bits
                 self._weights(period)
             if self._total:
@@ -446,6 +458,7 @@ class MomentumResidual:
             r += self._w @ self._buf
         # the current slots are scratch until here: refuse a sample whose products overflow, state unchanged
         if not (math.isfinite(float(self._cur.sum())) and math.isfinite(float(r.sum()))):
+            self._undo(self._cur, self._prev, self._tau, None if self._t is None else kept)
             raise MeasurementError("measurement", f"t={t!r}", "gives a non-finite momentum or residual (values too large)")
         if self._t is None:
             self.momentum0 = momentum0
