@@ -63,6 +63,7 @@ __all__ = [
     "LogReader",
     "parse_column_map",
     "resolve_columns",
+    "unfinished_row",
 ]
 
 #: The per-joint signals a log may hold (libfranka's ``RobotState`` names, plus ``tau_m``).
@@ -74,6 +75,27 @@ TORQUE_SIGNALS = ("tau_J", "tau_J_d", "tau_ext_hat_filtered", "tau_m")
 _TIME_NAMES = ("t", "time")
 _PARQUET_SUFFIXES = (".parquet", ".pq")
 _CSV_SUFFIXES = (".csv", ".gz", ".txt", ".bz2", ".xz", ".zip")
+
+
+def unfinished_row(path: str | Path) -> int | None:
+    """The data row (1 = the first after the header) a plain-text CSV file ends inside, or None.
+
+    A log written row by row ends with a line end; one that does not was cut short (its writer
+    stopped mid-row), and the last number of its last row may be cut after any digit, which reads
+    as another number. None too for an empty file or one without a complete header line.
+    """
+    try:
+        with open(path, "rb") as f:
+            if f.seek(0, 2) == 0:
+                return None
+            f.seek(-1, 2)
+            if f.read(1) in (b"\n", b"\r"):
+                return None
+            f.seek(0)
+            lines = sum(block.count(b"\n") for block in iter(lambda: f.read(1 << 20), b""))
+    except OSError:
+        return None
+    return lines or None
 
 
 def parse_column_map(text: str | Mapping[str, str] | None) -> dict[str, str]:
@@ -283,6 +305,9 @@ class LogReader:
             self.format = "csv"
         else:
             raise LogError(f"unknown log type {''.join(suffixes)!r}: expected .csv[.gz] or .parquet", self.path)
+        cut = unfinished_row(self.path) if self.format == "csv" and suffixes[-1] in (".csv", ".txt") else None
+        if cut is not None:
+            raise LogError("the file ends inside this row, without a line end: it was cut short", self.path, row=cut)
         if torque_sign not in (1, -1, 1.0, -1.0):
             raise LogError(f"torque_sign={torque_sign!r} must be 1 or -1", self.path)
         if int(chunk_rows) < 2:

@@ -531,8 +531,14 @@ def _csv_table(path: Path) -> pa.Table:
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
+    from .logs import unfinished_row
+
     def numeric(kind: pa.DataType) -> bool:
         return pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_null(kind)
+
+    cut = None if str(path).endswith(".gz") else unfinished_row(path)
+    if cut is not None:  # its last number may be cut after any digit: refused, not read as another
+        raise LogError("is not a readable CSV log: it ends inside this row, without a line end (cut short)", path, row=cut)
 
     try:
         with pacsv.open_csv(path) as reader:

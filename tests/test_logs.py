@@ -97,3 +97,14 @@ def test_the_iiwa_excerpt_reads_with_its_sign_and_one_gap():
     np.testing.assert_array_equal(tau, -raw[[f"tau_measured_raw{j}" for j in range(1, 8)]].to_numpy())
     assert reader.signals == ("q", "dq", "tau_J")
     assert len(reader.report.gaps) == 1 and reader.report.gaps[0].start == pytest.approx(2.923)
+
+
+def test_a_log_cut_inside_its_last_number_is_refused_with_the_row(tmp_path):
+    path = _log(tmp_path, np.arange(20) * 1e-3)
+    text = path.read_text()
+    path.write_text(text[:-3])  # the last row's last number cut after a digit, no line end
+    with pytest.raises(LogError, match="row 20") as err:
+        LogReader(path, 2)
+    assert err.value.row == 20 and "without a line end" in str(err.value)
+    path.write_text(text)
+    assert sum(len(c) for c in LogReader(path, 2).chunks()) == 20

@@ -328,3 +328,16 @@ def test_csv_with_a_text_column_or_without_state(result, tmp_path):
     with pytest.raises(LogError) as err:
         read_log(path)
     assert err.value.missing == ["q_1"]
+
+
+def test_a_csv_cut_inside_its_last_number_is_refused_not_read_as_another(result, tmp_path):
+    # "...,-0.4634|3472" read as -0.4634 before: every field is there, only the line end is missing
+    path = result.to_csv(tmp_path / "run.csv")
+    text = path.read_text()
+    rows = text.count("\n") - 1
+    path.write_text(text[:-4])  # the last row's last number loses 3 digits and the line end
+    with pytest.raises(LogError) as err:
+        read_log(path)
+    assert err.value.row == rows and f"row {rows}" in str(err.value) and "without a line end" in str(err.value)
+    path.write_text(text)  # the whole file reads
+    assert read_log(path).t.size == rows
