@@ -346,16 +346,20 @@ POSITIVE = {"motor_inertia", "stiffness", "coulomb_velocity", "torque_limit"}
 SPEC_DEFAULTS = {"damping": 0.0, "viscous": 0.0, "coulomb": 0.0, "coulomb_velocity": DEFAULT_COULOMB_VELOCITY,
                  "link_viscous": 0.0, "link_coulomb": 0.0, "torque_limit": math.inf}
 
-value = st.one_of(
-    st.floats(1e-6, 1e6),  # valid for every key
+valid = st.one_of(st.floats(1e-6, 1e6), st.integers(1, 1000))  # for every key
+invalid = st.one_of(
     st.floats(-1e3, 0.0),  # negative or zero
     st.sampled_from([math.nan, math.inf, -math.inf]),
     st.text(alphabet="abc12", min_size=0, max_size=3),
     st.booleans(),
     st.lists(st.floats(0.0, 1.0), max_size=2),
-    st.integers(1, 1000),
 )
-joint_table = st.dictionaries(st.sampled_from([*PARAMETER_NAMES, "stifness", "mass"]), value, max_size=5)
+value = st.one_of(valid, valid, valid, valid, invalid)  # four in five valid: some files load
+OPTIONAL = [k for k in PARAMETER_NAMES if k not in ("motor_inertia", "stiffness")]
+joint_table = st.one_of(
+    st.fixed_dictionaries({"motor_inertia": value, "stiffness": value}, optional={k: value for k in OPTIONAL}),
+    st.dictionaries(st.sampled_from([*PARAMETER_NAMES, "stifness", "mass"]), value, max_size=4),  # keys missing, unknown
+)
 
 
 def _toml(value) -> str:
@@ -378,11 +382,15 @@ def _bad(key: str, v) -> bool:
     return v <= 0 if key in POSITIVE else v < 0
 
 
-@FAST
+@settings(FAST, max_examples=300)  # reading a small file: cheap, and most draws have a bad value
 @given(
     defaults=st.one_of(st.none(), joint_table),
     joints=st.dictionaries(st.sampled_from(["j1", "j2", "j3"]), joint_table, min_size=1, max_size=3),
-    gravity=st.one_of(st.none(), st.lists(st.one_of(st.floats(-20, 20), st.just(math.nan), st.just("g")), min_size=2, max_size=4)),
+    gravity=st.one_of(
+        st.none(),
+        st.lists(st.floats(-20, 20), min_size=3, max_size=3),
+        st.lists(st.one_of(st.floats(-20, 20), st.just(math.nan), st.just("g")), min_size=2, max_size=4),
+    ),
 )
 def test_a_sidecar_is_refused_naming_the_key_or_loaded_as_written(defaults, joints, gravity, tmp_path):
     text = '[robot]\nurdf = "arm.urdf"\n'
