@@ -307,7 +307,8 @@ def test_truncated_csv(result, tmp_path):
     path.write_text(text[:cut])
     with pytest.raises(LogError) as err:
         read_log(path)
-    check_log_error(err, path, "not a readable CSV log", "columns")
+    check_log_error(err, path, "not a readable CSV log", "without a line end")
+    assert err.value.row == text[:cut].count("\n")  # the row it ends inside
 
 
 def test_csv_with_a_text_column_or_without_state(result, tmp_path):
