@@ -10,9 +10,13 @@
    (:mod:`elasticjoint.calibration`);
 3. thresholds per joint from the link residual inside the window (the whole
    log without a window), for a target false-alarm rate (:mod:`elasticjoint.thresholds`);
-4. the whole log, chunk by chunk (bounded memory): residuals to
-   ``residuals.parquet``, detections, floors (99th percentile and maximum of
-   ``|r_j|`` outside the window, from fixed histograms), a figure.
+4. the whole log, chunk by chunk: residuals to ``residuals.parquet`` (one
+   row group per chunk), detections, floors (99th percentile and maximum of
+   ``|r_j|`` outside the window) and the figure (a min/max envelope). Nothing
+   of a chunk is kept once it is written: the floors come from fixed
+   histograms and the figure from a fixed number of time bins
+   (:mod:`elasticjoint.log_stats`), so memory does not grow with the log's
+   length (only the lists of gaps and detections do, one entry each).
 
 Injected contacts (:class:`InjectedContact`) measure detection on real noise
 and real model error: a force ``F`` at a point on a link would, with the same
@@ -25,7 +29,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +37,7 @@ import numpy as np
 
 from .calibration import Calibration, CalibrationSettings, calibrate
 from .errors import LogError
+from .log_stats import AbsHistogram, MinMaxEnvelope
 from .logs import LogChunk, LogReader
 from .monitors.momentum import DEFAULT_MOMENTUM_GAIN, MomentumResidual, isolate_series
 from .monitors.stream import LinkMomentumStream
@@ -54,9 +59,6 @@ MONITOR_REQUIREMENTS: dict[str, tuple[str, ...]] = {
     "energy": ("q", "dq", "theta", "dtheta", "tau_m"),
     "momentum_total": ("q", "dq", "theta", "dtheta", "tau_m"),
 }
-
-_HIST_EDGES = np.r_[0.0, np.geomspace(1e-6, 1e6, 6001)]  # |r| histogram bins [Nm]: 0.46 % wide
-
 
 def available_monitors(signals: Sequence[str]) -> dict[str, dict[str, Any]]:
     """Per monitor: ``{"runs": bool, "reason": str}`` for a log with these signals."""
@@ -208,37 +210,6 @@ class _Residuals:
         return out
 
 
-@dataclass
-class _Floors:
-    """Histograms of |r_j| (fixed bins: bounded memory) and maxima."""
-
-    n: int
-    counts: np.ndarray = field(init=False)
-    maxima: np.ndarray = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.counts = np.zeros((self.n, _HIST_EDGES.size - 1), np.int64)
-        self.maxima = np.zeros(self.n)
-
-    def add(self, values: np.ndarray) -> None:
-        if values.size == 0:
-            return
-        a = np.abs(values)
-        self.maxima = np.maximum(self.maxima, a.max(axis=0))
-        for j in range(self.n):
-            self.counts[j] += np.histogram(a[:, j], _HIST_EDGES)[0]
-
-    def percentile(self, q: float) -> np.ndarray:
-        out = np.full(self.n, np.nan)
-        for j in range(self.n):
-            c = np.cumsum(self.counts[j])
-            if c[-1] == 0:
-                continue
-            i = int(np.searchsorted(c, q / 100.0 * c[-1]))
-            out[j] = _HIST_EDGES[i + 1]  # the bin's upper edge: within 0.46 %
-        return out
-
-
 def _thresholds_from(reader: LogReader, robot: ElasticRobot, window: tuple[float, float], gain: float,
                      rate: float, block: float, **kwargs: Any) -> list[ThresholdFit]:
     allowed = {"momentum_link": {"runs": True}, "momentum_total": {"runs": False}, "energy": {"runs": False}}
@@ -321,10 +292,10 @@ def monitor_log(
                      _Injector(uncalibrated, inject) if inject else None) if (
         calibration is not None and compare_uncalibrated) else None
     n = robot.n
-    floors, floors_raw = _Floors(n), _Floors(n)
+    floors, floors_raw = AbsHistogram(n), AbsHistogram(n)
     events: list[dict[str, Any]] = []
     current: dict[str, Any] | None = None
-    envelope_t, envelope_r = [], []
+    envelope = MinMaxEnvelope(n)  # the figure's signal: a fixed size whatever the log's length
     writer = None
     try:
         for chunk in reader.chunks(progress=progress):
@@ -371,9 +342,7 @@ def monitor_log(
                 js = np.flatnonzero(above[k])
                 current["joints"].update(int(j) + 1 for j in js)
                 current["peak"] = max(current["peak"], float(np.max(np.abs(r[k, js]))))
-            step = max(1, len(chunk) // 2000)
-            envelope_t.append(chunk.t[::step])
-            envelope_r.append(r[::step])
+            envelope.add(chunk.t, r)
     finally:
         if writer is not None:
             writer.close()
@@ -417,7 +386,7 @@ def monitor_log(
         ]
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
     if figure:
-        _figure(out / "residuals.png", np.concatenate(envelope_t), np.vstack(envelope_r), eps, names, window, inject)
+        _figure(out / "residuals.png", envelope, eps, names, window, inject)
     return summary
 
 
@@ -440,7 +409,7 @@ def _injection_report(inject: Sequence[InjectedContact], events: list[dict[str, 
     return out
 
 
-def _figure(path: Path, t: np.ndarray, r: np.ndarray, eps: np.ndarray, names: Sequence[str],
+def _figure(path: Path, envelope: MinMaxEnvelope, eps: np.ndarray, names: Sequence[str],
             window: tuple[float, float], inject: Sequence[InjectedContact]) -> None:
     try:
         import matplotlib
@@ -449,10 +418,11 @@ def _figure(path: Path, t: np.ndarray, r: np.ndarray, eps: np.ndarray, names: Se
         import matplotlib.pyplot as plt
     except ImportError as exc:  # pragma: no cover
         raise ImportError("the figure needs matplotlib: pip install matplotlib") from exc
-    n = r.shape[1]
+    t, lo, hi = envelope.series()
+    n = envelope.n
     fig, axes = plt.subplots(n, 1, figsize=(10, 1.4 * n + 1), sharex=True)
     for j, ax in enumerate(np.atleast_1d(axes)):
-        ax.plot(t, r[:, j], lw=0.6, color="C0")
+        ax.fill_between(t, lo[:, j], hi[:, j], color="C0", lw=0.6, step="mid")  # min/max per bin
         ax.axhline(eps[j], color="C3", lw=0.8)
         ax.axhline(-eps[j], color="C3", lw=0.8)
         if math.isfinite(window[0]):

@@ -12,7 +12,7 @@ import pytest
 
 from elasticjoint import load_robot, simulate
 from elasticjoint.cli import main
-from elasticjoint.log_monitor import InjectedContact, available_monitors, monitor_log
+from elasticjoint.log_monitor import InjectedContact, available_monitors, calibrate_log, monitor_log
 from elasticjoint.logs import LogReader
 from elasticjoint.monitors import MomentumResidual
 
@@ -111,3 +111,42 @@ def test_cli_errors_are_one_line_and_exit_2(tmp_path, capsys):
     assert err.count("\n") == 0 and "the log has no tau_J" not in err or "no monitor can run" in err
     rc = main(["monitor", str(EXCERPT), "--robot", "elbow3r", "--quiet", "--out", str(tmp_path)])
     assert rc == 2 and "the robot has 3" in capsys.readouterr().err
+
+
+def _tiled(source: Path, target: Path, duration: float) -> Path:
+    """``source`` repeated end to end to ``duration`` [s] (each copy keeps its gap), as Parquet."""
+    df = pd.read_csv(source)
+    t = df["t"].to_numpy()
+    span = t[-1] - t[0] + 1e-3
+    copies = int(np.ceil(duration / span))
+    parts = [df.assign(t=t - t[0] + k * span) for k in range(copies)]
+    tiled = pd.concat(parts, ignore_index=True)
+    tiled[tiled["t"] < duration].to_parquet(target, index=False)
+    return target
+
+
+def test_monitoring_memory_does_not_grow_with_the_logs_length(tmp_path):
+    import tracemalloc
+
+    import matplotlib.pyplot  # noqa: F401  (imported once before measuring)
+
+    robot = load_robot(DATA / "iiwa14.urdf", motor_inertia=1.0, joint_stiffness=1.0, tip_frame="iiwa_link_ee")
+    window = (1.5, 3.5)
+    cal = calibrate_log(LogReader(EXCERPT, 7, columns="tau_J=tau_measured_raw", torque_sign=-1), robot, window)
+    peaks, rows = {}, {}
+    for duration in (15.0, 60.0):
+        log = _tiled(EXCERPT, tmp_path / f"tiled_{duration:g}.parquet", duration)
+        reader = LogReader(log, 7, columns="tau_J=tau_measured_raw", torque_sign=-1, chunk_rows=2_000)
+        tracemalloc.start()
+        try:
+            summary = monitor_log(reader, robot, tmp_path / f"out_{duration:g}", calibrate_window=window,
+                                  calibration=cal, rate_per_hour=60.0, block=0.05, figure=True)
+            peaks[duration] = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        rows[duration] = reader.report.valid
+        assert len(pd.read_parquet(tmp_path / f"out_{duration:g}" / "residuals.parquet", columns=["t"])) == rows[duration]
+        assert len(summary["segments"]) > duration / 3.0  # each copy's gap, and the joins, restart the residual
+    assert rows[60.0] > 3.9 * rows[15.0]
+    # keeping the residuals would add 45 k rows x 7 float64 (2.5 MB, a third of the peak): within 10 %
+    assert peaks[60.0] < 1.1 * peaks[15.0], peaks
