@@ -78,6 +78,10 @@ class CalibrationSettings:
         coulomb_velocity: ``v_s`` of the Coulomb term's ``tanh`` [rad/s].
         prior_weight: weight of the URDF prior per sample and log-Cholesky coordinate.
         payload_frame: the payload's frame (default: the robot's tip frame).
+        stiffness: the log's ``q``, ``q'`` are motor-side (the motor encoders
+            through the gear, as on the KUKA iiwa): identify the joint stiffness
+            ``K_j`` of the joints that move, the link being at ``q - tau_J / K``
+            (see :func:`calibrate`).
     """
 
     friction: bool = True
@@ -90,6 +94,7 @@ class CalibrationSettings:
     coulomb_velocity: float = 0.01
     prior_weight: float = 1.0
     payload_frame: str | None = None
+    stiffness: bool = False
 
     def __post_init__(self) -> None:
         for name in ("cutoff", "edge", "moving_velocity", "coulomb_velocity", "prior_weight"):
@@ -193,6 +198,8 @@ class Calibration:
         consistency: joint name -> :func:`physical_consistency` of each identified body.
         rms_before, rms_after: RMS of ``tau_J - model`` per joint on the fit's samples [Nm].
         settings: the settings.
+        stiffness: identified ``K_j`` per joint [Nm/rad] (``inf``: not identified), or
+            None when the log's positions are the link's.
     """
 
     robot_name: str
@@ -209,6 +216,14 @@ class Calibration:
     rms_before: np.ndarray
     rms_after: np.ndarray
     settings: CalibrationSettings = field(default_factory=CalibrationSettings)
+    stiffness: np.ndarray | None = None
+
+    @property
+    def compliance(self) -> np.ndarray:
+        """``1 / K_j`` per joint [rad/Nm]: 0 where no stiffness was identified (the log's q is the link's)."""
+        if self.stiffness is None:
+            return np.zeros(len(self.joint_names))
+        return np.where(np.isfinite(self.stiffness), 1.0 / self.stiffness, 0.0)
 
     def link_friction(self) -> CoulombViscousFriction | ViscousFriction | NoFriction:
         if np.any(self.coulomb > 0.0):
@@ -226,10 +241,13 @@ class Calibration:
             frame = model.frames[model.getFrameId(self.payload["frame"])]
             point = pin.Inertia(self.payload["mass"], np.array(self.payload["com"]), np.zeros((3, 3)))
             model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(point)
+        stiffness = robot.joint_stiffness
+        if self.stiffness is not None:
+            stiffness = np.where(np.isfinite(self.stiffness), self.stiffness, robot.joint_stiffness)
         return ElasticRobot(
             model,
             motor_inertia=robot.motor_inertia,
-            joint_stiffness=robot.joint_stiffness,
+            joint_stiffness=stiffness,
             joint_damping=robot.joint_damping,
             motor_friction=robot.motor_friction,
             link_friction=self.link_friction(),
@@ -259,6 +277,8 @@ class Calibration:
                     "consistent": self.consistency[j]["consistent"]}}
                 for j, p in self.bodies.items()
             },
+            "stiffness": None if self.stiffness is None else {
+                j: float(k) for j, k in zip(self.joint_names, self.stiffness, strict=True) if math.isfinite(k)},
             "rms_before": dict(zip(self.joint_names, map(float, self.rms_before), strict=True)),
             "rms_after": dict(zip(self.joint_names, map(float, self.rms_after), strict=True)),
             "settings": asdict(self.settings),
@@ -333,6 +353,7 @@ class Calibration:
             f"samples = {self.samples}",
             f"identified = {json.dumps(self.to_dict()['identified'])}",
             f"cutoff_hz = {self.settings.cutoff!r}",
+            f"motor_side_positions = {'true' if self.stiffness is not None else 'false'}",
             "",
             "[calibration.rms_residual_before]  # tau_J - model on the fit's samples, URDF without friction [Nm]",
         ] + [f"{j} = {float(x)!r}" for j, x in zip(robot.joint_names, self.rms_before, strict=True)] + [
@@ -351,6 +372,7 @@ def calibrate(
     tau_J: np.ndarray,
     segment: np.ndarray | None = None,
     settings: CalibrationSettings | None = None,
+    _extra: Any = None,
 ) -> Calibration:
     """Identify friction, payload and inertial parameters from collision-free samples (N,) and (N, n).
 
@@ -367,6 +389,9 @@ def calibrate(
     t = np.asarray(t, dtype=float)
     n = robot.n
     segment = np.zeros(t.size, np.int64) if segment is None else np.asarray(segment)
+    if settings.stiffness:
+        return _calibrate_motor_side(robot, t, np.asarray(q, float), np.asarray(dq, float),
+                                     np.asarray(tau_J, float), segment, settings)
     data = filtered_samples(t, np.asarray(q), np.asarray(dq), np.asarray(tau_J), segment, settings)
     S = data.t.size
     if S * n < 20 * n:
@@ -391,6 +416,12 @@ def calibrate(
                 blocks.append(col.reshape(-1))
                 lower.append(0.0)
                 fric_idx.append((int(j), kind))
+    if _extra is not None:  # further linear unknowns and their lower bounds (the compliances of _calibrate_motor_side)
+        extra, extra_lower = _extra(data)
+        for i in range(extra.shape[1]):
+            blocks.append(extra[:, i])
+            lower.append(float(extra_lower[i]))
+            fric_idx.append((-1, i))
     nf = len(blocks)
     frame_name = settings.payload_frame or robot.tip_frame
     fid = robot.frame_id(frame_name)
@@ -472,14 +503,18 @@ def calibrate(
     # ---- results
     coulomb = np.zeros(n)
     viscous = np.zeros(n)
+    extra_values = np.zeros(sum(1 for j, _ in fric_idx if j < 0))
     for (j, kind), value in zip(fric_idx, x[:nf], strict=True):
+        if j < 0:
+            extra_values[kind] = value
+            continue
         (coulomb if kind == 0 else viscous)[j] = value
     payload = None
     if settings.payload:
         m = float(x[nf])
         if m < 1e-3 or np.linalg.norm(x[nf + 1 : nf + 4]) > m * 1.0:
             # no payload the data can support (mass ~0, or a centre of mass beyond 1 m): fit without it
-            return calibrate(robot, t, q, dq, tau_J, segment, replace(settings, payload=False))
+            return calibrate(robot, t, q, dq, tau_J, segment, replace(settings, payload=False), _extra)
         com = (x[nf + 1 : nf + 4] / m).tolist() if m > 0.0 else [0.0, 0.0, 0.0]
         payload = {"frame": frame_name, "mass": m, "com": com}
     names = robot.joint_names
@@ -510,4 +545,75 @@ def calibrate(
         rms_before=rms_before,
         rms_after=rms_after,
         settings=settings,
+        stiffness=None if _extra is None else extra_values,  # the extra unknowns, read by _calibrate_motor_side
     )
+
+
+def _calibrate_motor_side(
+    robot: ElasticRobot, t: np.ndarray, theta: np.ndarray, dtheta: np.ndarray, tau_J: np.ndarray,
+    segment: np.ndarray, settings: CalibrationSettings,
+) -> Calibration:
+    """Joint stiffness, then the rest on the link's signals ``q = theta - tau_J / K``, ``q' = theta' - tau_J' / K``.
+
+    To first order in the deflection ``tau_J / K``, the inverse dynamics at the
+    link's state is the one at the motor's minus its derivatives (of the URDF,
+    :func:`_compliance_columns`) times ``(tau_J, tau_J', tau_J'') / K``: linear in
+    ``c_j = 1 / K_j >= 0``, identified with friction, payload and bodies. The
+    compliances of that fit give the link's signals; :func:`calibrate` on them
+    then identifies friction, payload and bodies again, as for a link-side log.
+    """
+    base = replace(settings, stiffness=False)
+    n = robot.n
+    moving = np.percentile(np.abs(dtheta), 99.0, axis=0) > settings.moving_velocity
+    if not moving.any():
+        raise CalibrationError("no joint moves in the window: the stiffness cannot be identified", None)
+    js = np.flatnonzero(moving)
+    tau_d = np.empty_like(tau_J)
+    for s in np.unique(segment):
+        sel = segment == s
+        tau_d[sel] = np.gradient(tau_J[sel], t[sel], axis=0) if sel.sum() > 1 else 0.0
+    compliance = np.zeros(n)
+    for _ in range(_STIFFNESS_PASSES):  # first order about the current link signals, then again about the new ones
+        q, dq = theta - tau_J * compliance, dtheta - tau_d * compliance
+        step = calibrate(robot, t, q, dq, tau_J, segment, base, _extra=lambda data: (
+            _compliance_columns(robot, data, segment, t, js), -compliance[js])).stiffness
+        compliance[js] += step
+        if np.all(np.abs(step) <= 0.01 * np.abs(compliance[js]) + 1e-9):
+            break
+    cal = calibrate(robot, t, theta - tau_J * compliance, dtheta - tau_d * compliance, tau_J, segment, base)
+    cal.settings = settings
+    cal.stiffness = np.where(compliance > 0.0, 1.0 / np.where(compliance > 0.0, compliance, 1.0), np.inf)
+    return cal
+
+
+_STIFFNESS_PASSES = 5
+
+
+def _compliance_columns(robot: ElasticRobot, data: CalibrationData, segment: np.ndarray, t: np.ndarray,
+                        js: np.ndarray) -> np.ndarray:
+    """Per joint ``j`` in ``js``, the change of the inverse dynamics per unit ``1 / K_j``, to first order.
+
+    ``-(dtau/dq[:, j] tau_J,j + dtau/dq'[:, j] tau_J,j' + M[:, j] tau_J,j'')`` at the motor's
+    filtered state (Pinocchio's ``computeRNEADerivatives`` of the URDF).
+    """
+    n, S = robot.n, data.t.size
+    model, pdata = robot.model, robot.model.createData()
+    seg_kept = _segments_of(data.t, segment, t)
+    tau_d = np.empty_like(data.tau_J)
+    tau_dd = np.empty_like(data.tau_J)
+    for s in np.unique(seg_kept):
+        sel = seg_kept == s
+        tau_d[sel] = np.gradient(data.tau_J[sel], data.t[sel], axis=0)
+        tau_dd[sel] = np.gradient(tau_d[sel], data.t[sel], axis=0)
+    cols = np.zeros((S * n, js.size))
+    for k in range(S):
+        dq_, dv_, M = pin.computeRNEADerivatives(model, pdata, data.q[k], data.dq[k], data.ddq[k])
+        M = np.triu(M) + np.triu(M, 1).T
+        cols[k * n : (k + 1) * n] = -(dq_[:, js] * data.tau_J[k, js] + dv_[:, js] * tau_d[k, js]
+                                      + M[:, js] * tau_dd[k, js])
+    return cols
+
+
+def _segments_of(t_kept: np.ndarray, segment: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The segment of each of the filtered samples ``t_kept`` (a subset of ``t``)."""
+    return segment[np.searchsorted(t, t_kept)]

@@ -81,6 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
         cmd.add_argument("--no-friction", action="store_true", help="do not identify link friction")
         cmd.add_argument("--no-payload", action="store_true", help="do not identify a payload")
         cmd.add_argument("--no-inertial", action="store_true", help="do not identify inertial parameters")
+        cmd.add_argument("--motor-side-positions", action="store_true",
+                         help="the log's q, dq are motor-side (e.g. the KUKA iiwa): identify the joint stiffness "
+                              "and monitor the link at q - tau_J / K")
         cmd.add_argument("--quiet", action="store_true", help="no progress bars")
         if name == "monitor":
             cmd.add_argument("--target-false-alarms-per-hour", type=float, default=1.0, metavar="X",
@@ -132,7 +135,7 @@ def _log_command(args: argparse.Namespace) -> None:
     reader = LogReader(args.log, robot.n, columns=args.columns, torque_sign=args.torque_sign)
     window = _window(args.calibrate)
     settings = CalibrationSettings(friction=not args.no_friction, payload=not args.no_payload,
-                                   inertial=not args.no_inertial)
+                                   inertial=not args.no_inertial, stiffness=args.motor_side_positions)
     if args.command == "calibrate":
         cal = calibrate_log(reader, robot, window, settings)
         path = cal.write_sidecar(args.out, robot)

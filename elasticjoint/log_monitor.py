@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from .calibration import Calibration, CalibrationSettings, calibrate
+from .deflection import LinkFromMotor
 from .errors import LogError
 from .log_stats import AbsHistogram, MinMaxEnvelope
 from .logs import LogChunk, LogReader
@@ -156,8 +157,10 @@ def calibrate_log(
 class _Residuals:
     """The monitors the log allows, fed chunk by chunk, restarted at each segment."""
 
-    def __init__(self, robot: ElasticRobot, allowed: dict[str, dict[str, Any]], gain: float, injector: _Injector | None):
+    def __init__(self, robot: ElasticRobot, allowed: dict[str, dict[str, Any]], gain: float, injector: _Injector | None,
+                 deflection: LinkFromMotor | None = None):
         self.robot = robot
+        self.deflection = deflection  # the log's q, dq are the motor's: the link's from tau_J
         self.n = robot.n
         self.link = LinkMomentumStream(robot, gain=gain) if allowed["momentum_link"]["runs"] else None
         self.total = MomentumResidual(robot, gain=gain, variant="total", friction=robot.motor_friction,
@@ -183,12 +186,16 @@ class _Residuals:
         for a, b in zip(bounds[:-1], bounds[1:], strict=True):
             if chunk.segment[a] != self.segment:
                 self.segment = int(chunk.segment[a])
-                for m in (self.link, self.total, self.energy):
+                for m in (self.link, self.total, self.energy, self.deflection):
                     if m is not None:
                         m.reset()
                 self.last_tau_m = None
             if r is not None:
-                r[a:b] = self.link.update(chunk.t[a:b], s["q"][a:b], s["dq"][a:b], tau_J[a:b],
+                q, dq = s["q"][a:b], s["dq"][a:b]
+                if self.deflection is not None:
+                    # from the logged torque: an injected contact keeps the link's motion (the motor's shifts)
+                    q, dq = self.deflection.update(chunk.t[a:b], q, dq, s["tau_J"][a:b])
+                r[a:b] = self.link.update(chunk.t[a:b], q, dq, tau_J[a:b],
                                           s.get("dtheta", s["dq"])[a:b])
             if rt is not None or sig is not None:
                 zeros = np.zeros(self.n)
@@ -210,10 +217,21 @@ class _Residuals:
         return out
 
 
+def _deflection(reader: LogReader, calibration: Calibration | None) -> LinkFromMotor | None:
+    """The link's q, dq from the log's motor-side ones, if the calibration identified joint stiffness."""
+    if calibration is None or calibration.stiffness is None:
+        return None
+    period = reader.report.median_period
+    if not period == period:  # not read yet: the first chunk's
+        period = float(np.median(np.diff(next(reader.chunks()).t)))
+    return LinkFromMotor(calibration.compliance, period)
+
+
 def _thresholds_from(reader: LogReader, robot: ElasticRobot, window: tuple[float, float], gain: float,
-                     rate: float, block: float, **kwargs: Any) -> list[ThresholdFit]:
+                     rate: float, block: float, deflection: LinkFromMotor | None = None,
+                     **kwargs: Any) -> list[ThresholdFit]:
     allowed = {"momentum_link": {"runs": True}, "momentum_total": {"runs": False}, "energy": {"runs": False}}
-    res = _Residuals(robot, allowed, gain, None)
+    res = _Residuals(robot, allowed, gain, None, deflection)
     peaks = []
     for chunk in _chunks_in(reader, *window):
         r = res.update(chunk)["r"]
@@ -283,11 +301,13 @@ def monitor_log(
     window = calibrate_window if calibrate_window is not None else (-math.inf, math.inf)
     if not allowed["momentum_link"]["runs"]:
         raise LogError("thresholds need the link momentum residual (q, dq, tau_J)", reader.path)
-    fits = _thresholds_from(reader, model, window, gain, rate_per_hour, block, seed=seed)
+    fits = _thresholds_from(reader, model, window, gain, rate_per_hour, block, _deflection(reader, calibration),
+                            seed=seed)
     eps = np.array([f.threshold for f in fits])
 
+    settle = 5.0 / float(np.min(gain))  # [s]
     injector = _Injector(model, inject) if inject else None
-    res = _Residuals(model, allowed, gain, injector)
+    res = _Residuals(model, allowed, gain, injector, _deflection(reader, calibration))
     raw = _Residuals(uncalibrated, {**allowed, "momentum_total": {"runs": False}, "energy": {"runs": False}}, gain,
                      _Injector(uncalibrated, inject) if inject else None) if (
         calibration is not None and compare_uncalibrated) else None
@@ -309,6 +329,9 @@ def monitor_log(
             if raw is not None:
                 floors_raw.add(raw.update(chunk)["r"][outside])
             above = np.abs(r) > eps
+            # a segment's first 5 time constants are not monitored: the residual restarts there (as for the thresholds)
+            starts = np.asarray([seg[0] for seg in reader.report.segments])[chunk.segment]
+            above[chunk.t < starts + settle] = False
             detected = above.any(axis=1)
             isolated = isolate_series(r, eps)
             cols = {"t": chunk.t, "segment": chunk.segment.astype(np.int32)}
@@ -358,6 +381,7 @@ def monitor_log(
         "robot": robot.name,
         "monitors": allowed,
         "gain": gain,
+        "settle": settle,
         "segments": report.to_dict()["segments"],
         "calibration_window": list(calibrate_window) if calibrate_window is not None else None,
         "floor_p99": dict(zip(names, map(float, floors.percentile(99.0)), strict=True)),
