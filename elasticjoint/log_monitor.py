@@ -10,9 +10,13 @@
    (:mod:`elasticjoint.calibration`);
 3. thresholds per joint from the link residual inside the window (the whole
    log without a window), for a target false-alarm rate (:mod:`elasticjoint.thresholds`);
-4. the whole log, chunk by chunk (bounded memory): residuals to
-   ``residuals.parquet``, detections, floors (99th percentile and maximum of
-   ``|r_j|`` outside the window, from fixed histograms), a figure.
+4. the whole log, chunk by chunk: residuals to ``residuals.parquet`` (one
+   row group per chunk), detections, floors (99th percentile and maximum of
+   ``|r_j|`` outside the window) and the figure (a min/max envelope). Nothing
+   of a chunk is kept once it is written: the floors come from fixed
+   histograms and the figure from a fixed number of time bins
+   (:mod:`elasticjoint.log_stats`), so memory does not grow with the log's
+   length (only the lists of gaps and detections do, one entry each).
 
 Injected contacts (:class:`InjectedContact`) measure detection on real noise
 and real model error: a force ``F`` at a point on a link would, with the same
@@ -25,14 +29,16 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .calibration import Calibration, CalibrationSettings, calibrate
+from .deflection import LinkFromMotor
 from .errors import LogError
+from .log_stats import AbsHistogram, MinMaxEnvelope
 from .logs import LogChunk, LogReader
 from .monitors.momentum import DEFAULT_MOMENTUM_GAIN, MomentumResidual, isolate_series
 from .monitors.stream import LinkMomentumStream
@@ -54,9 +60,6 @@ MONITOR_REQUIREMENTS: dict[str, tuple[str, ...]] = {
     "energy": ("q", "dq", "theta", "dtheta", "tau_m"),
     "momentum_total": ("q", "dq", "theta", "dtheta", "tau_m"),
 }
-
-_HIST_EDGES = np.r_[0.0, np.geomspace(1e-6, 1e6, 6001)]  # |r| histogram bins [Nm]: 0.46 % wide
-
 
 def available_monitors(signals: Sequence[str]) -> dict[str, dict[str, Any]]:
     """Per monitor: ``{"runs": bool, "reason": str}`` for a log with these signals."""
@@ -154,8 +157,10 @@ def calibrate_log(
 class _Residuals:
     """The monitors the log allows, fed chunk by chunk, restarted at each segment."""
 
-    def __init__(self, robot: ElasticRobot, allowed: dict[str, dict[str, Any]], gain: float, injector: _Injector | None):
+    def __init__(self, robot: ElasticRobot, allowed: dict[str, dict[str, Any]], gain: float, injector: _Injector | None,
+                 deflection: LinkFromMotor | None = None):
         self.robot = robot
+        self.deflection = deflection  # the log's q, dq are the motor's: the link's from tau_J
         self.n = robot.n
         self.link = LinkMomentumStream(robot, gain=gain) if allowed["momentum_link"]["runs"] else None
         self.total = MomentumResidual(robot, gain=gain, variant="total", friction=robot.motor_friction,
@@ -181,12 +186,16 @@ class _Residuals:
         for a, b in zip(bounds[:-1], bounds[1:], strict=True):
             if chunk.segment[a] != self.segment:
                 self.segment = int(chunk.segment[a])
-                for m in (self.link, self.total, self.energy):
+                for m in (self.link, self.total, self.energy, self.deflection):
                     if m is not None:
                         m.reset()
                 self.last_tau_m = None
             if r is not None:
-                r[a:b] = self.link.update(chunk.t[a:b], s["q"][a:b], s["dq"][a:b], tau_J[a:b],
+                q, dq = s["q"][a:b], s["dq"][a:b]
+                if self.deflection is not None:
+                    # from the logged torque: an injected contact keeps the link's motion (the motor's shifts)
+                    q, dq = self.deflection.update(chunk.t[a:b], q, dq, s["tau_J"][a:b])
+                r[a:b] = self.link.update(chunk.t[a:b], q, dq, tau_J[a:b],
                                           s.get("dtheta", s["dq"])[a:b])
             if rt is not None or sig is not None:
                 zeros = np.zeros(self.n)
@@ -208,41 +217,21 @@ class _Residuals:
         return out
 
 
-@dataclass
-class _Floors:
-    """Histograms of |r_j| (fixed bins: bounded memory) and maxima."""
-
-    n: int
-    counts: np.ndarray = field(init=False)
-    maxima: np.ndarray = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.counts = np.zeros((self.n, _HIST_EDGES.size - 1), np.int64)
-        self.maxima = np.zeros(self.n)
-
-    def add(self, values: np.ndarray) -> None:
-        if values.size == 0:
-            return
-        a = np.abs(values)
-        self.maxima = np.maximum(self.maxima, a.max(axis=0))
-        for j in range(self.n):
-            self.counts[j] += np.histogram(a[:, j], _HIST_EDGES)[0]
-
-    def percentile(self, q: float) -> np.ndarray:
-        out = np.full(self.n, np.nan)
-        for j in range(self.n):
-            c = np.cumsum(self.counts[j])
-            if c[-1] == 0:
-                continue
-            i = int(np.searchsorted(c, q / 100.0 * c[-1]))
-            out[j] = _HIST_EDGES[i + 1]  # the bin's upper edge: within 0.46 %
-        return out
+def _deflection(reader: LogReader, calibration: Calibration | None) -> LinkFromMotor | None:
+    """The link's q, dq from the log's motor-side ones, if the calibration identified joint stiffness."""
+    if calibration is None or calibration.stiffness is None:
+        return None
+    period = reader.report.median_period
+    if not period == period:  # not read yet: the first chunk's
+        period = float(np.median(np.diff(next(reader.chunks()).t)))
+    return LinkFromMotor(calibration.compliance, period)
 
 
 def _thresholds_from(reader: LogReader, robot: ElasticRobot, window: tuple[float, float], gain: float,
-                     rate: float, block: float, **kwargs: Any) -> list[ThresholdFit]:
+                     rate: float, block: float, deflection: LinkFromMotor | None = None,
+                     **kwargs: Any) -> list[ThresholdFit]:
     allowed = {"momentum_link": {"runs": True}, "momentum_total": {"runs": False}, "energy": {"runs": False}}
-    res = _Residuals(robot, allowed, gain, None)
+    res = _Residuals(robot, allowed, gain, None, deflection)
     peaks = []
     for chunk in _chunks_in(reader, *window):
         r = res.update(chunk)["r"]
@@ -312,19 +301,21 @@ def monitor_log(
     window = calibrate_window if calibrate_window is not None else (-math.inf, math.inf)
     if not allowed["momentum_link"]["runs"]:
         raise LogError("thresholds need the link momentum residual (q, dq, tau_J)", reader.path)
-    fits = _thresholds_from(reader, model, window, gain, rate_per_hour, block, seed=seed)
+    fits = _thresholds_from(reader, model, window, gain, rate_per_hour, block, _deflection(reader, calibration),
+                            seed=seed)
     eps = np.array([f.threshold for f in fits])
 
+    settle = 5.0 / float(np.min(gain))  # [s]
     injector = _Injector(model, inject) if inject else None
-    res = _Residuals(model, allowed, gain, injector)
+    res = _Residuals(model, allowed, gain, injector, _deflection(reader, calibration))
     raw = _Residuals(uncalibrated, {**allowed, "momentum_total": {"runs": False}, "energy": {"runs": False}}, gain,
                      _Injector(uncalibrated, inject) if inject else None) if (
         calibration is not None and compare_uncalibrated) else None
     n = robot.n
-    floors, floors_raw = _Floors(n), _Floors(n)
+    floors, floors_raw = AbsHistogram(n), AbsHistogram(n)
     events: list[dict[str, Any]] = []
     current: dict[str, Any] | None = None
-    envelope_t, envelope_r = [], []
+    envelope = MinMaxEnvelope(n)  # the figure's signal: a fixed size whatever the log's length
     writer = None
     try:
         for chunk in reader.chunks(progress=progress):
@@ -338,6 +329,9 @@ def monitor_log(
             if raw is not None:
                 floors_raw.add(raw.update(chunk)["r"][outside])
             above = np.abs(r) > eps
+            # a segment's first 5 time constants are not monitored: the residual restarts there (as for the thresholds)
+            starts = np.asarray([seg[0] for seg in reader.report.segments])[chunk.segment]
+            above[chunk.t < starts + settle] = False
             detected = above.any(axis=1)
             isolated = isolate_series(r, eps)
             cols = {"t": chunk.t, "segment": chunk.segment.astype(np.int32)}
@@ -371,9 +365,7 @@ def monitor_log(
                 js = np.flatnonzero(above[k])
                 current["joints"].update(int(j) + 1 for j in js)
                 current["peak"] = max(current["peak"], float(np.max(np.abs(r[k, js]))))
-            step = max(1, len(chunk) // 2000)
-            envelope_t.append(chunk.t[::step])
-            envelope_r.append(r[::step])
+            envelope.add(chunk.t, r)
     finally:
         if writer is not None:
             writer.close()
@@ -389,6 +381,7 @@ def monitor_log(
         "robot": robot.name,
         "monitors": allowed,
         "gain": gain,
+        "settle": settle,
         "segments": report.to_dict()["segments"],
         "calibration_window": list(calibrate_window) if calibrate_window is not None else None,
         "floor_p99": dict(zip(names, map(float, floors.percentile(99.0)), strict=True)),
@@ -417,7 +410,7 @@ def monitor_log(
         ]
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
     if figure:
-        _figure(out / "residuals.png", np.concatenate(envelope_t), np.vstack(envelope_r), eps, names, window, inject)
+        _figure(out / "residuals.png", envelope, eps, names, window, inject)
     return summary
 
 
@@ -440,7 +433,7 @@ def _injection_report(inject: Sequence[InjectedContact], events: list[dict[str, 
     return out
 
 
-def _figure(path: Path, t: np.ndarray, r: np.ndarray, eps: np.ndarray, names: Sequence[str],
+def _figure(path: Path, envelope: MinMaxEnvelope, eps: np.ndarray, names: Sequence[str],
             window: tuple[float, float], inject: Sequence[InjectedContact]) -> None:
     try:
         import matplotlib
@@ -449,10 +442,11 @@ def _figure(path: Path, t: np.ndarray, r: np.ndarray, eps: np.ndarray, names: Se
         import matplotlib.pyplot as plt
     except ImportError as exc:  # pragma: no cover
         raise ImportError("the figure needs matplotlib: pip install matplotlib") from exc
-    n = r.shape[1]
+    t, lo, hi = envelope.series()
+    n = envelope.n
     fig, axes = plt.subplots(n, 1, figsize=(10, 1.4 * n + 1), sharex=True)
     for j, ax in enumerate(np.atleast_1d(axes)):
-        ax.plot(t, r[:, j], lw=0.6, color="C0")
+        ax.fill_between(t, lo[:, j], hi[:, j], color="C0", lw=0.6, step="mid")  # min/max per bin
         ax.axhline(eps[j], color="C3", lw=0.8)
         ax.axhline(-eps[j], color="C3", lw=0.8)
         if math.isfinite(window[0]):
