@@ -102,21 +102,28 @@ def run(quick: bool = False, subprocess_run: bool | None = None) -> Section:
 
     repeat = 1 if quick else 2
     subprocess_run = (not quick) if subprocess_run is None else subprocess_run
-    names = expand_cases(["all"])
+    # the report's eight cases (the two of its own noise model, added since, are left out of the ratio)
+    names = expand_cases(["ideal", "encoder-noise", "torque-noise", "no-friction-model", "friction-sweep"])
     loops = _mujoco_loops(names)
     best = {"reproduce": float("inf"), "mujoco": float("inf")}
     per_case: dict[str, float] = {}
     breakdown: dict[str, float] = {}
+    # the breakdown: the pieces of one call in this process (reproduce(jobs=1)); the timed calls use the
+    # default of one process per core, whose pieces the watch in this process cannot see
+    with tempfile.TemporaryDirectory() as tmp:
+        watch = Stopwatch(_pieces())
+        with watch:
+            t0 = time.perf_counter()
+            reproduce(names, Path(tmp), progress=False, jobs=1)
+            one_process = time.perf_counter() - t0
+        breakdown = dict(watch.seconds)
     for _ in range(repeat):
         with tempfile.TemporaryDirectory() as tmp:
-            watch = Stopwatch(_pieces())
-            with watch:
-                t0 = time.perf_counter()
-                reproduce(names, Path(tmp), progress=False)
-                wall = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            reproduce(names, Path(tmp), progress=False)
+            wall = time.perf_counter() - t0
             files = sorted(p.name for p in Path(tmp).iterdir())
-        if wall < best["reproduce"]:
-            best["reproduce"], breakdown = wall, dict(watch.seconds)
+        best["reproduce"] = min(best["reproduce"], wall)
         walls = {}
         for name, _, loop in loops:
             walls[name] = loop()
@@ -130,7 +137,8 @@ def run(quick: bool = False, subprocess_run: bool | None = None) -> Section:
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             subprocess.run(
-                [sys.executable, "-m", "elasticjoint", "reproduce", "--case", "all", "--out", tmp, "--quiet"],
+                [sys.executable, "-m", "elasticjoint", "reproduce", *(a for n in names for a in ("--case", n)),
+                 "--out", tmp, "--quiet"],
                 check=True,
                 cwd=ROOT,
                 capture_output=True,
@@ -161,18 +169,20 @@ def run(quick: bool = False, subprocess_run: bool | None = None) -> Section:
     top = [k for k in breakdown if not k.startswith("  ")]
     accounted = sum(breakdown[k] for k in top)
     rows = [
-        [k.strip() if not k.startswith("  ") else "&nbsp;&nbsp;" + k.strip(), f"{v:.2f}", f"{v / t_rep:.0%}"]
+        [k.strip() if not k.startswith("  ") else "&nbsp;&nbsp;" + k.strip(), f"{v:.2f}", f"{v / one_process:.0%}"]
         for k, v in breakdown.items()
     ]
     rows.append(
         [
             "the rest (summary.json, directory, the calls' own overhead)",
-            f"{t_rep - accounted:.2f}",
-            f"{(t_rep - accounted) / t_rep:.0%}",
+            f"{one_process - accounted:.2f}",
+            f"{(one_process - accounted) / one_process:.0%}",
         ]
     )
     sec.text(
-        f"**Where `reproduce` spends its {t_rep:.1f} s** (the fastest run above, its pieces timed inside it):"
+        f"**Where `reproduce` spends its time**, timed piece by piece in one process (`jobs=1`: "
+        f"{one_process:.1f} s, against {t_rep:.1f} s in its default of one process per core, whose pieces "
+        "run in processes of their own):"
     )
     sec.table(["piece", "wall [s]", "share"], rows)
     sec.text(
@@ -186,6 +196,7 @@ def run(quick: bool = False, subprocess_run: bool | None = None) -> Section:
     figs = breakdown["figures (write_figures)"] + breakdown["figures (write_momentum_figure)"]
     sec.numbers.update(
         reproduce=t_rep,
+        reproduce_one_process=one_process,
         mujoco_8=t_mj,
         ratio=ratio,
         simulation=sim,

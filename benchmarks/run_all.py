@@ -54,7 +54,7 @@ def _targets(s: dict[str, Section]) -> list[list[str]]:
         )
     if "ratio" in e:
         row(
-            "`elasticjoint reproduce --case all` (8 cases, logs, figures, summary) / 8 MuJoCo loops "
+            "`elasticjoint reproduce` of the report's 8 cases (logs, figures, summary) / 8 MuJoCo loops "
             "(plant, contacts, noise, controller, energy residuals)",
             "<= 1.0 (about 15 s)",
             f"{e['ratio']:.2f} ({e['reproduce']:.1f} s / {e['mujoco_8']:.1f} s)",
@@ -174,11 +174,13 @@ def _explanations(s: dict[str, Section]) -> list[str]:
         )
     if "ratio" in e and e["ratio"] > 1.0:
         out.append(
-            f"* *`reproduce --case all` against 8 MuJoCo loops.* {e['reproduce']:.1f} s against "
-            f"{e['mujoco_8']:.1f} s: the simulation alone takes {e['simulation']:.1f} s "
+            f"* *`reproduce` of the report's 8 cases against 8 MuJoCo loops.* {e['reproduce']:.1f} s (in "
+            f"one process per core) against {e['mujoco_8']:.1f} s. In one process ({e['reproduce_one_process']:.1f} s) "
+            f"the simulation of the 8 cases as one batch takes {e['simulation']:.1f} s "
             f"({e['simulation'] / e['mujoco_8']:.2f} of MuJoCo's loops), the post-processing "
             f"{e['post']:.1f} s, the logs {e['logs']:.1f} s, the figures {e['figures']:.1f} s, the set-up "
-            f"{e['setup']:.1f} s. Benchmark (e)."
+            f"{e['setup']:.1f} s: beside MuJoCo's bare loops, everything else is the work the target asks on top. "
+            "Benchmark (e)."
         )
     if f["ratio_scenarios"] < 6:
         out.append(
