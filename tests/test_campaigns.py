@@ -27,7 +27,7 @@ from elasticjoint.campaigns.evaluation import quiet_mask
 from elasticjoint.cli import main
 from elasticjoint.errors import CalibrationError, ParameterError
 from elasticjoint.robot import load_robot
-from elasticjoint.thresholds import window_maxima
+from elasticjoint.thresholds import fit_threshold, window_maxima
 
 SMALL = {"runs": 4, "duration": 3.0, "chunk": 2, "target_false_alarms_per_hour": 50.0}
 
@@ -119,6 +119,31 @@ def test_calibration_hits_the_rate_on_gumbel_peaks():
     assert len(cal.detectors["any(sigma,r)"].thresholds) == 3
     lo, hi = cal.detectors["sigma"].ci_low[0], cal.detectors["sigma"].ci_high[0]
     assert lo < cal.detectors["sigma"].thresholds[0] < hi
+
+
+def test_a_tail_its_own_windows_refute_is_replaced_by_a_heavier_one():
+    """Peaks pooled over motions whose noise differs (a scale mixture): one Gumbel fits the bulk and puts
+    its 1/h threshold where the calibration windows exceed it far more often than 1/h allows."""
+    from scipy import stats
+
+    from elasticjoint.campaigns.calibration import _consistent
+
+    rng = np.random.default_rng(3)
+    n, W, w = 1, 2400, 0.25
+    scale = np.where(rng.random(W) < 0.05, 1.0, 0.2)  # 5 % of the windows from noisier motions
+    mixture = stats.gumbel_r.rvs(loc=1.0, scale=scale, random_state=rng)
+    peaks = np.column_stack([mixture] * (1 + 2 * n))
+    plain = fit_threshold(mixture, w, 1.0)  # the bare Gumbel fit, as the calibration first makes it
+    expected = W * 1.0 * w / 3600
+    assert not _consistent(mixture, plain.threshold, expected)
+    cal = calibrate(peaks, ["sigma"], n=n, rate_per_hour=1.0, window=w, robot="x", case="y")
+    eps = cal.detectors["sigma"].thresholds[0]
+    assert eps > plain.threshold and _consistent(mixture, eps, expected)
+    assert cal.detectors["sigma"].observed_false_alarms <= 1
+    # a Gumbel sample keeps its Gumbel fit
+    clean = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=W, random_state=rng)
+    kept = calibrate(np.column_stack([clean] * 3), ["sigma"], n=n, rate_per_hour=1.0, window=w, robot="x", case="y")
+    assert kept.detectors["sigma"].thresholds[0] == pytest.approx(fit_threshold(clean, w, 1.0).threshold, rel=1e-12)
 
 
 def test_calibration_refuses_what_the_data_cannot_support():

@@ -14,7 +14,13 @@ each window is pooled over the runs. For a detector reading the components
    window peak of ``max_c |x_c| / u_c``, as the max of maxima); its tail is
    fitted in turn and its level ``lambda`` for ``X`` taken;
 3. the thresholds are ``eps_c = lambda u_c``: the detector as a whole fires
-   ``X`` times per hour, not ``X`` per component.
+   ``X`` times per hour, not ``X`` per component;
+4. the fit is checked against its own data: about ``W X w / 3600`` of the
+   ``W`` windows should exceed ``lambda``; when far more do (Poisson tail
+   probability below :data:`TAIL_CHECK_LEVEL`: peaks pooled over motions
+   whose noise differs have a heavier tail than one Gumbel), the GEV is fitted
+   instead, and if the windows refute it too, ``lambda`` is raised to the
+   smallest level they do not refute.
 
 The confidence interval is that of ``lambda`` (seeded parametric bootstrap)
 applied to every ``u_c``; it leaves out the uncertainty of the balance
@@ -24,6 +30,7 @@ many there are.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -181,6 +188,49 @@ def _rate(fit: ThresholdFit, level: float) -> float:
     return float(dist.sf(level, *fit.params)) * 3600.0 / fit.window
 
 
+#: A fitted tail is refused when its own data exceed its threshold this improbably often (Poisson tail).
+TAIL_CHECK_LEVEL = 0.01
+
+
+def _consistent(z: np.ndarray, level: float, expected: float) -> bool:
+    """True unless more windows of ``z`` exceed ``level`` than a Poisson count of mean ``expected`` gives
+    with probability at least :data:`TAIL_CHECK_LEVEL`."""
+    from scipy import stats
+
+    observed = int(np.count_nonzero(z > level))
+    return observed == 0 or float(stats.poisson.sf(observed - 1, expected)) >= TAIL_CHECK_LEVEL
+
+
+def _checked_tail(fit: ThresholdFit, z: np.ndarray, window: float, rate: float, seed: int) -> ThresholdFit:
+    """``fit``, or a heavier tail when the calibration windows themselves refute it.
+
+    At ``rate`` alarms per hour about ``W rate w / 3600`` of the ``W`` windows
+    should exceed the threshold. When far more do (a mixture of motions whose
+    noise scales with the torque has a heavier tail than one Gumbel), the GEV
+    is fitted instead; if its threshold is refuted too, the threshold is raised
+    to the smallest level the windows do not refute (the fit's parameters are
+    kept for the rate it reports).
+    """
+    expected = z.size * rate * window / 3600.0
+    if _consistent(z, fit.threshold, expected):
+        return fit
+    if fit.distribution == "gumbel":
+        gev = fit_threshold(z, window, rate, distribution="gev", seed=seed)
+        if _consistent(z, gev.threshold, expected):
+            return gev
+        fit = gev
+    ordered = np.sort(z)[::-1]
+    for level in ordered:
+        if _consistent(z, float(level), expected):
+            break
+    else:  # pragma: no cover - the largest window is always consistent
+        level = float(ordered[0])
+    scale = float(level) / fit.threshold
+    return dataclasses.replace(
+        fit, threshold=float(level), ci_low=fit.ci_low * scale, ci_high=fit.ci_high * scale
+    )
+
+
 def calibrate(
     peaks: np.ndarray,
     detectors: Sequence[str | Detector],
@@ -221,6 +271,7 @@ def calibrate(
         u = levels[comps]
         z = (peaks[:, comps] / u).max(axis=1)
         fit = fit_threshold(z, window, rate_per_hour, **kw)
+        fit = _checked_tail(fit, z, window, rate_per_hour, seed)
         eps = fit.threshold * u
         observed = int(np.count_nonzero(z > fit.threshold))
         out[det.name] = DetectorCalibration(
