@@ -1,14 +1,15 @@
-"""Checking parameter vectors: one place for the shape, finiteness and sign rules."""
+"""Checking vectors: one place for the shape, finiteness and sign rules of parameters and torques."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import ParameterError, SimulationError
 
-__all__ = ["parameter_vector"]
+__all__ = ["parameter_vector", "as_torque"]
 
 
 def parameter_vector(name: str, value: Any, n: int | None = None, *, strict: bool = False) -> np.ndarray:
@@ -38,4 +39,18 @@ def parameter_vector(name: str, value: Any, n: int | None = None, *, strict: boo
     if not strict and np.any(arr < 0.0):
         raise ParameterError(name, value, "must be >= 0")
     arr.setflags(write=False)
+    return arr
+
+
+def as_torque(value: Any, n: int, what: str, t: float) -> np.ndarray:
+    """``value`` as n finite torques [Nm]; SimulationError naming ``what`` and ``t`` otherwise."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SimulationError(f"{what} returned {value!r}, not {n} torques [Nm]", t) from exc
+    if arr.shape != (n,):
+        raise SimulationError(f"{what} returned shape {arr.shape}, expected ({n},): {value!r}", t)
+    # one dot product is finite exactly when every entry is (or it overflowed: check again)
+    if not math.isfinite(arr.dot(arr)) and not np.all(np.isfinite(arr)):
+        raise SimulationError(f"{what} returned a non-finite torque {arr!r}", t)
     return arr

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelError, ParameterError, ScheduleError, SimulationError
+from ._checks import as_torque
+from .errors import ModelError, ParameterError, ScheduleError
 from .points import LinkPoint, PointSet
 from .robot import ElasticRobot
 
@@ -340,15 +341,7 @@ def _checked(fn: Callable[..., Any], n: int, uses_velocity: bool) -> ExternalTor
         if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (n,):
             if math.isfinite(value.dot(value)):
                 return value
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise SimulationError(f"the external torque {name} returned {value!r}, not {n} torques [Nm]", t) from exc
-        if arr.shape != (n,):
-            raise SimulationError(f"the external torque {name} returned shape {arr.shape}, expected ({n},): {value!r}", t)
-        if not np.all(np.isfinite(arr)):
-            raise SimulationError(f"the external torque {name} returned a non-finite torque {arr!r}", t)
-        return arr
+        return as_torque(value, n, f"the external torque {name}", t)
 
     return checked
 

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ._checks import as_torque
 from .errors import ParameterError, SimulationError
 from .robot import ElasticRobot
 from .sensors import Measurement
@@ -334,17 +335,3 @@ def measurement_row(m: Measurement, i: int) -> Measurement:
         t=m.t, q=m.q[i].copy(), dq=m.dq[i].copy(), theta=m.theta[i].copy(), dtheta=m.dtheta[i].copy(),
         tau_J=m.tau_J[i].copy(),
     )
-
-
-def as_torque(value: Any, n: int, what: str, t: float) -> np.ndarray:
-    """``value`` as n finite torques [Nm]; SimulationError naming ``what`` and ``t`` otherwise."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise SimulationError(f"{what} returned {value!r}, not {n} torques [Nm]", t) from exc
-    if arr.shape != (n,):
-        raise SimulationError(f"{what} returned shape {arr.shape}, expected ({n},): {value!r}", t)
-    # one dot product is finite exactly when every entry is (or it overflowed: check again)
-    if not math.isfinite(arr.dot(arr)) and not np.all(np.isfinite(arr)):
-        raise SimulationError(f"{what} returned a non-finite torque {arr!r}", t)
-    return arr

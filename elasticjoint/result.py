@@ -270,14 +270,7 @@ class SimulationResult:
         return path
 
 
-def _rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-by-row dot products of (N, n) arrays: the same sums as ``np.dot`` on each row."""
-    return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
-
-
 # ---------------------------------------------------------------- writing
-
-
 def _json_default(value: Any) -> Any:
     """JSON form of the numpy values and paths ``json`` does not know; TypeError for anything else."""
     if isinstance(value, np.generic):

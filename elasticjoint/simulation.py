@@ -391,9 +391,8 @@ class _MonitorStage:
         for j, m in enumerate(self.lists[v]):
             if (v, j) in self.rows:
                 arr = np.asarray(self.rows[v, j], dtype=float)
-                self.rows[v, j] = []
-                if self.V == 1:  # the single-run loop appends through a bound method: keep it bound to the list
-                    self.rows[v, j] = self._fresh(j)
+                # a single run appends through a bound method: the fresh list gets it rebound
+                self.rows[v, j] = self._fresh(j) if self.V == 1 else []
             else:
                 i, row = self.where[v, j]
                 arr = np.array(self.stacks[i][3][:rows, row])
