@@ -264,10 +264,13 @@ def reproduce(
     names = expand_cases(requested) if requested or not body else []
     if jobs is not None and (not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1):
         raise ParameterError("jobs", jobs, "must be a whole number of processes >= 1")
-    _check_writable_dir(out, "--out")
+    _check_writable_dir(out, "--out", create=False)
     if doc is not None:
         if doc.is_dir():
             raise ParameterError("--doc", str(doc), "is a directory; give the path of the Markdown file to write")
+        _check_writable_dir(doc.parent, "--doc", create=False)
+    _check_writable_dir(out, "--out")  # every check passed: nothing is made before this
+    if doc is not None:
         _check_writable_dir(doc.parent, "--doc")
     started = time.perf_counter()
     groups = _case_groups(names, jobs or (1 if view else min(2, os.cpu_count() or 1)))
@@ -362,16 +365,24 @@ def _reproduce_body_contact(out: Path, figures: bool, progress: bool) -> tuple[l
     return rows, files
 
 
-def _check_writable_dir(path: Path, option: str) -> None:
-    """Create ``path`` as a directory, or refuse before any work: ParameterError naming the option."""
+def _check_writable_dir(path: Path, option: str, *, create: bool = True) -> None:
+    """Refuse before any work a ``path`` that cannot be a writable directory (ParameterError naming the
+    option); then create it, unless ``create`` is False (the check alone, nothing made)."""
     if path.exists() and not path.is_dir():
         raise ParameterError(option, str(path), "exists and is not a directory")
+    existing = path
+    while not existing.exists():  # the nearest ancestor that exists must take the new folders
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ParameterError(option, str(path), f"cannot be created: {existing} is not a directory")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ParameterError(option, str(path), "is not writable" if existing == path else f"cannot be created in {existing}")
+    if not create:
+        return
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ParameterError(option, str(path), f"cannot be created: {exc.strerror or exc}") from exc
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise ParameterError(option, str(path), "is not writable")
 
 
 def _positive_float(text: str) -> float:

@@ -361,14 +361,14 @@ def test_doc_that_is_a_directory_or_unwritable(tmp_path, capsys):
     err = _one_line_exit_2(capsys, ["reproduce", "--case", "ideal", "--quiet", "--out", str(out), "--doc", str(tmp_path)])
     r = case("test_doc_that_is_a_directory_or_unwritable", 0)
     assert r.error.__name__ == "ParameterError" and r.excerpt in err and f"--doc={str(tmp_path)!r}" in err
-    assert files_under(out) == []  # nothing simulated nor written
+    assert not out.exists()  # nothing simulated, written, nor created
     blocker = tmp_path / "blocker"
     blocker.write_text("a file where a folder should be")
     doc = blocker / "docs" / "REPRODUCTION.md"
     err = _one_line_exit_2(capsys, ["reproduce", "--case", "ideal", "--quiet", "--out", str(out), "--doc", str(doc)])
     r = case("test_doc_that_is_a_directory_or_unwritable", 1)
     assert r.excerpt in err and f"--doc={str(blocker / 'docs')!r}" in err
-    assert files_under(out) == [] and blocker.read_text() == "a file where a folder should be"
+    assert not out.exists() and blocker.read_text() == "a file where a folder should be"
 
 
 # ------------------------------------------------------------------ 5. the command line
