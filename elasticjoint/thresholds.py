@@ -163,31 +163,40 @@ def window_maxima(t: np.ndarray, values: np.ndarray, window: float, quiet: np.nd
 
 
 def check_calibration_data(
-    windows: int, window: float, rate_per_hour: float, *, min_windows: int = 20, max_extrapolation: float = 1000.0
+    windows: int,
+    window: float,
+    rate_per_hour: float,
+    *,
+    min_windows: int = 20,
+    max_extrapolation: float = 1000.0,
+    block: str = "window",
 ) -> float:
     """Check that ``windows`` blocks of ``window`` seconds can support ``rate_per_hour``; return ``p``.
 
     The rules of :func:`fit_threshold` (see the module docstring), usable before
     any data exist: a campaign checks them from its number of runs.
 
+    Args:
+        block: what a block is, for the messages (``"window"``; a campaign's blocks are ``"run"``).
+
     Returns:
-        ``p = X w / 3600``, the exceedance probability per window.
+        ``p = X w / 3600``, the exceedance probability per block.
 
     Raises:
-        CalibrationError: too few windows, a rate of one alarm per window or more,
+        CalibrationError: too few blocks, a rate of one alarm per block or more,
             or a return period beyond ``max_extrapolation`` times the data's duration.
     """
     W, w, rate = int(windows), float(window), float(rate_per_hour)
     duration = W * w
     if W < min_windows:
+        hint = "(more runs)" if block == "run" else "(more data, or a shorter window)"
         raise CalibrationError(
-            f"only {W} collision-free windows of {w:g} s ({duration:g} s): the tail fit needs >= {min_windows} "
-            "(more data, or a shorter window)",
+            f"only {W} collision-free {block}s of {w:g} s ({duration:g} s): the tail fit needs >= {min_windows} {hint}",
             W,
         )
     p = rate * w / 3600.0
     if p >= 1.0:
-        raise CalibrationError(f"rate {rate:g}/h is one alarm per window of {w:g} s or more: not a threshold", rate)
+        raise CalibrationError(f"rate {rate:g}/h is one alarm per {block} of {w:g} s or more: not a threshold", rate)
     period = 3600.0 / rate
     if period > max_extrapolation * duration:
         raise CalibrationError(
@@ -221,6 +230,7 @@ def fit_threshold(
     seed: int = 0,
     min_windows: int = 20,
     max_extrapolation: float = 1000.0,
+    block: str = "window",
 ) -> ThresholdFit:
     """The threshold for ``rate_per_hour`` false alarms from block peaks (see the module docstring).
 
@@ -239,7 +249,7 @@ def fit_threshold(
     peaks = np.asarray(peaks, dtype=float).ravel()
     W = peaks.size
     duration = W * w
-    p = check_calibration_data(W, w, rate, min_windows=min_windows, max_extrapolation=max_extrapolation)
+    p = check_calibration_data(W, w, rate, min_windows=min_windows, max_extrapolation=max_extrapolation, block=block)
     if np.ptp(peaks) <= 0.0:
         level = float(peaks[0])
         return ThresholdFit(level, level, level, confidence, rate, w, W, duration, p, distribution, (), level)

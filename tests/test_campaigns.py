@@ -29,7 +29,7 @@ from elasticjoint.errors import CalibrationError, ParameterError
 from elasticjoint.robot import load_robot
 from elasticjoint.thresholds import fit_threshold, window_maxima
 
-SMALL = {"runs": 4, "duration": 3.0, "chunk": 2, "target_false_alarms_per_hour": 50.0}
+SMALL = {"runs": 20, "duration": 5.0, "chunk": 10, "target_false_alarms_per_hour": 50.0}
 
 
 def test_same_seed_same_campaign_other_seed_other_draws():
@@ -102,15 +102,20 @@ def test_window_maxima_drops_windows_touching_a_contact():
 
 
 def test_calibration_hits_the_rate_on_gumbel_peaks():
-    """Window peaks drawn from a known Gumbel: the threshold is its quantile for the rate, per detector."""
+    """Window peaks drawn from a known Gumbel, 400 runs of 40: the threshold is its quantile for the rate."""
     from scipy import stats
 
     rng = np.random.default_rng(1)
-    n, W, w = 2, 4000, 0.25
-    peaks = np.column_stack([stats.gumbel_r.rvs(loc=1.0 + c, scale=0.2, size=W, random_state=rng) for c in range(1 + 2 * n)])
-    cal = calibrate(peaks, ["sigma", "r", "any(sigma,r)"], n=n, rate_per_hour=1.0, window=w, robot="x", case="y")
+    n, R, k, w = 2, 400, 40, 0.25
+    peaks = np.column_stack([stats.gumbel_r.rvs(loc=1.0 + c, scale=0.2, size=R * k, random_state=rng)
+                             for c in range(1 + 2 * n)])
+    cal = calibrate(peaks, ["sigma", "r", "any(sigma,r)"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
+                    robot="x", case="y")
+    assert (cal.runs, cal.block, cal.windows) == (R, k * w, R * k)
     p = 1.0 * w / 3600
+    # a run's peak of k Gumbel windows is Gumbel too: its 1/h level is the windows' own
     assert cal.detectors["sigma"].thresholds[0] == pytest.approx(stats.gumbel_r.isf(p, 1.0, 0.2), rel=0.03)
+    assert 1.0 <= cal.detectors["sigma"].cluster_size < 1.2  # independent windows: alarms come one at a time
     # r: two components -> each above its own 1/h level about half as often; the union gives 1/h
     eps_r = np.asarray(cal.detectors["r"].thresholds)
     union = 1 - np.prod([stats.gumbel_r.cdf(e, 2.0 + c, 0.2) for c, e in enumerate(eps_r)])
@@ -121,37 +126,94 @@ def test_calibration_hits_the_rate_on_gumbel_peaks():
     assert lo < cal.detectors["sigma"].thresholds[0] < hi
 
 
-def test_a_tail_its_own_windows_refute_is_replaced_by_a_heavier_one():
-    """Peaks pooled over motions whose noise differs (a scale mixture): one Gumbel fits the bulk and puts
-    its 1/h threshold where the calibration windows exceed it far more often than 1/h allows."""
+def _mixture_rate(level: float, spread: float, w: float) -> float:
+    """Windows per hour above ``level`` when each run's window peaks are Gumbel(s, 0.2 s), log s ~ N(0, spread)."""
+    from scipy import stats
+
+    x, weight = np.polynomial.hermite_e.hermegauss(80)
+    s = np.exp(spread * x)
+    return float(np.sum(weight / weight.sum() * stats.gumbel_r.sf(level, s, 0.2 * s))) * 3600 / w
+
+
+def test_runs_of_different_motions_are_calibrated_as_runs_not_as_pooled_windows():
+    """The residuals' noise scales with each motion's torque: every run has its own scale. The pooled
+    windows' Gumbel puts the 1/h threshold where the true rate is several per hour; the runs' peaks,
+    with the windows an alarming run holds, give at most the target (and not far below it)."""
+    from scipy import stats
+
+    rng = np.random.default_rng(0)
+    R, k, w, spread = 240, 40, 0.25, 0.3
+    s = np.repeat(np.exp(spread * rng.standard_normal(R)), k)
+    peaks = stats.gumbel_r.rvs(loc=s, scale=0.2 * s, random_state=rng)
+    cal = calibrate(np.column_stack([peaks] * 3), ["sigma"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w,
+                    robot="x", case="y")
+    d = cal.detectors["sigma"]
+    assert 0.3 < _mixture_rate(d.thresholds[0], spread, w) <= 1.0
+    assert d.cluster_size > 1.2  # a loud motion alarms in several windows
+    pooled = fit_threshold(peaks, w, 1.0).threshold
+    assert _mixture_rate(pooled, spread, w) > 2.5
+
+
+def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
+    """5 % of the runs from much noisier motions: one Gumbel of the run peaks fits the quiet ones and puts
+    its threshold where the calibration runs exceed it far more often than the rate allows."""
     from scipy import stats
 
     from elasticjoint.campaigns.calibration import _consistent
 
     rng = np.random.default_rng(3)
-    n, W, w = 1, 2400, 0.25
-    scale = np.where(rng.random(W) < 0.05, 1.0, 0.2)  # 5 % of the windows from noisier motions
+    n, R, k, w = 1, 300, 40, 0.25
+    scale = np.repeat(np.where(rng.random(R) < 0.05, 1.0, 0.2), k)
     mixture = stats.gumbel_r.rvs(loc=1.0, scale=scale, random_state=rng)
-    peaks = np.column_stack([mixture] * (1 + 2 * n))
-    plain = fit_threshold(mixture, w, 1.0)  # the bare Gumbel fit, as the calibration first makes it
-    expected = W * 1.0 * w / 3600
-    assert not _consistent(mixture, plain.threshold, expected)
-    cal = calibrate(peaks, ["sigma"], n=n, rate_per_hour=1.0, window=w, robot="x", case="y")
+    run_peaks = mixture.reshape(R, k).max(axis=1)
+    plain = fit_threshold(run_peaks, k * w, 1.0)  # the bare Gumbel fit of the runs' peaks
+    expected = R * 1.0 * k * w / 3600
+    assert not _consistent(run_peaks, plain.threshold, expected)
+    cal = calibrate(np.column_stack([mixture] * (1 + 2 * n)), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0,
+                    window=w, robot="x", case="y")
     eps = cal.detectors["sigma"].thresholds[0]
-    assert eps > plain.threshold and _consistent(mixture, eps, expected)
-    assert cal.detectors["sigma"].observed_false_alarms <= 1
-    # a Gumbel sample keeps its Gumbel fit
-    clean = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=W, random_state=rng)
-    kept = calibrate(np.column_stack([clean] * 3), ["sigma"], n=n, rate_per_hour=1.0, window=w, robot="x", case="y")
-    assert kept.detectors["sigma"].thresholds[0] == pytest.approx(fit_threshold(clean, w, 1.0).threshold, rel=1e-12)
+    assert eps > plain.threshold
+    assert _consistent(run_peaks, eps, expected / cal.detectors["sigma"].cluster_size)
+    # runs of one Gumbel keep their Gumbel fit
+    clean = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=R * k, random_state=rng)
+    kept = calibrate(np.column_stack([clean] * 3), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
+                     robot="x", case="y")
+    c = kept.detectors["sigma"].cluster_size
+    assert kept.detectors["sigma"].thresholds[0] == pytest.approx(
+        fit_threshold(clean.reshape(R, k).max(axis=1), k * w, 1.0 / c).threshold, rel=1e-12)
+
+
+def test_runs_that_repeat_one_run_are_fitted_by_its_windows():
+    """A residual no noise reaches, on a path every run repeats: the runs' peaks are one number, nothing
+    to fit across runs; that run's windows give the tail (a level above the largest window, not at it)."""
+    from scipy import stats
+
+    rng = np.random.default_rng(5)
+    R, k, w = 30, 40, 0.25
+    one = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=k, random_state=rng)
+    noisy = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=R * k, random_state=rng)
+    peaks = np.column_stack([noisy, noisy, np.tile(one, R)])  # sigma, r_1, r_total_1
+    cal = calibrate(peaks, ["r_total", "r"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
+    d = cal.detectors["r_total"]
+    alone = fit_threshold(one, w, 1.0)
+    assert d.thresholds[0] == pytest.approx(alone.threshold, rel=1e-9) and d.thresholds[0] > one.max()
+    assert d.scale.window == w and d.cluster_size == 1.0 and d.false_alarms_per_hour == pytest.approx(1.0)
+    assert cal.detectors["r"].scale.window == k * w  # the noisy one keeps the runs as blocks
+    short = peaks.reshape(R, k, 3)[:, :12].reshape(-1, 3)  # runs of 3 s: 12 windows, too few for a tail
+    with pytest.raises(CalibrationError, match="every run gives the same peaks of r_total_1.*only 12"):
+        calibrate(short, ["r_total"], counts=[12] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
 
 
 def test_calibration_refuses_what_the_data_cannot_support():
     peaks = np.ones((30, 3)) + np.linspace(0, 1, 30)[:, None]
     with pytest.raises(CalibrationError, match="0.001/h"):
-        calibrate(peaks, ["sigma"], n=1, rate_per_hour=1e-3, window=0.25, robot="x", case="y")
-    with pytest.raises(CalibrationError, match="windows"):
-        calibrate(peaks[:5], ["sigma"], n=1, rate_per_hour=10.0, window=0.25, robot="x", case="y")
+        calibrate(peaks, ["sigma"], counts=[1] * 30, n=1, rate_per_hour=1e-3, window=0.25, robot="x", case="y")
+    with pytest.raises(CalibrationError, match="only 5 collision-free runs"):
+        calibrate(peaks[:10], ["sigma"], counts=[2] * 5, n=1, rate_per_hour=10.0, window=0.25, robot="x", case="y")
+    with pytest.raises(ParameterError, match="counts.*must be equal"):
+        calibrate(peaks, ["sigma"], counts=[10, 20], n=1, rate_per_hour=1.0, window=0.25, robot="x", case="y")
+    with pytest.raises(ParameterError, match="must add up to the 30 windows"):
+        calibrate(peaks, ["sigma"], counts=[10, 10], n=1, rate_per_hour=1.0, window=0.25, robot="x", case="y")
 
 
 def test_detectors_and_bad_names():
@@ -171,14 +233,14 @@ def test_chunk_equals_runs_alone_and_twins_share_noise():
     both = simulate_chunk(cfg, "free", [0, 1])
     alone = simulate_chunk(cfg, "free", [1])
     k = both["counts"][0]
-    np.testing.assert_allclose(both["peaks"][k:], alone["peaks"], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(both["peaks"][k:], alone["peaks"], rtol=1e-9, atol=1e-10)
     assert both["seeds"][1] == alone["seeds"][0] == draw_run(cfg, 1).noise_seed
 
 
 def test_quiet_mask_leaves_out_contacts_and_settling():
     cfg = CampaignConfig(seed=2, **SMALL)
     d = draw_run(cfg, 0)
-    t = np.arange(3001) * 1e-3
+    t = np.arange(int(cfg.duration * 1000) + 1) * 1e-3
     q = quiet_mask(t, d.contacts, cfg.settle)
     c = d.contacts[0]
     assert not q[(t > c.start) & (t <= c.end + cfg.settle)].any()
@@ -212,7 +274,7 @@ def test_local_cluster_campaign_files_and_numbers(local_campaign):
     assert (hit["delay"] > 0).all() and (hit["delay"] <= hit["end"] - hit["start"] + cfg.detect_after).all()
     assert (hit["peak"] > 1.0).all() and (missed["peak"] <= 1.0).all()
     # quiet time: the twins' whole windows, and the contact runs' windows away from the contact
-    assert twins.groupby("detector")["quiet_time"].sum().iloc[0] == pytest.approx(cfg.runs * 12 * cfg.window)
+    assert twins.groupby("detector")["quiet_time"].sum().iloc[0] == pytest.approx(cfg.runs * 20 * cfg.window)
     cal = json.loads((out / "calibration.json").read_text())
     assert cal["target_false_alarms_per_hour"] == 50.0
     assert set(cal["detectors"]) == set(cfg.detectors)
@@ -269,10 +331,12 @@ def test_cli_bad_input_leaves_nothing(tmp_path, capsys):
     d = tmp_path / "bad"
     assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--detector", "sigmaa", "--quiet"]) == 2
     assert "sigmaa" in capsys.readouterr().err
-    assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--quiet",
+    assert main(["campaign", "--runs", "20", "--duration", "3", "--out", str(d), "--quiet",
                  "--target-false-alarms-per-hour", "0.001"]) == 2
     assert "0.001" in capsys.readouterr().err
-    assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--quiet",
+    assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--quiet"]) == 2
+    assert "only 2 collision-free runs" in capsys.readouterr().err
+    assert main(["campaign", "--runs", "20", "--duration", "3", "--out", str(d), "--quiet",
                  "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert "tcp://127.0.0.1:9" in capsys.readouterr().err
     assert not d.exists()

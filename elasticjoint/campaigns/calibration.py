@@ -1,31 +1,47 @@
 """Thresholds for a target false-alarm rate, per detector, from the peaks of many collision-free runs.
 
 The collision-free runs of a campaign are cut into windows of ``w`` seconds
-(:func:`~elasticjoint.thresholds.window_maxima`, the same grid in every run)
+(:func:`~elasticjoint.thresholds.window_maxima`, the same grid in every run),
 and the peak of each component (``|sigma|``, ``|r_j|``, ``|r_total,j|``) in
-each window is pooled over the runs. For a detector reading the components
-``c`` with the rule "any component above its threshold":
+each window is kept with the run it came from. The runs, not the windows,
+are the independent samples: the windows of one run share its motion, and
+the residuals' noise scales with the motion (the torque sensors' noise is a
+fraction of the torque), so windows pooled over motions are a mixture whose
+tail one fit of the pooled peaks puts far too low. The blocks of the
+extreme-value fit are therefore the runs (block length ``T``, a run's quiet
+time): for a detector reading the components ``c`` with the rule "any
+component above its threshold":
 
-1. each component gets the level ``u_c`` its own fitted tail
+1. each component gets the level ``u_c`` its own fitted tail of run peaks
    (:func:`~elasticjoint.thresholds.fit_threshold`, Gumbel by default) puts at
-   the target rate ``X``: this balances the components, so that none takes
-   all the false alarms;
+   the target rate ``X`` (exceeded in a fraction ``X T / 3600`` of the runs):
+   this balances the components, so that none takes all the false alarms;
 2. the detector's statistic per window is ``z = max_c peak_c / u_c`` (the
-   window peak of ``max_c |x_c| / u_c``, as the max of maxima); its tail is
-   fitted in turn and its level ``lambda`` for ``X`` taken;
+   window peak of ``max_c |x_c| / u_c``, as the max of maxima), and its run
+   peak ``Z``; a run that alarms does so in ``k`` windows on average (the
+   cluster size, measured on the runs whose peaks are among the highest
+   :data:`CLUSTER_TOP` of the runs, and at least 1), so ``Z``'s tail is fitted
+   and its level ``lambda`` taken where ``X T / (3600 k)`` of the runs exceed
+   it: ``X`` alarm windows per hour;
 3. the thresholds are ``eps_c = lambda u_c``: the detector as a whole fires
    ``X`` times per hour, not ``X`` per component;
-4. the fit is checked against its own data: about ``W X w / 3600`` of the
-   ``W`` windows should exceed ``lambda``; when far more do (Poisson tail
-   probability below :data:`TAIL_CHECK_LEVEL`: peaks pooled over motions
-   whose noise differs have a heavier tail than one Gumbel), the GEV is fitted
-   instead, and if the windows refute it too, ``lambda`` is raised to the
-   smallest level they do not refute.
+4. the fit is checked against its own data: about ``R X T / (3600 k)`` of the
+   ``R`` runs should exceed ``lambda``; when far more do (Poisson tail
+   probability below :data:`TAIL_CHECK_LEVEL`), the GEV is fitted instead,
+   and if the runs refute it too, ``lambda`` is raised to the smallest level
+   they do not refute.
 
-The confidence interval is that of ``lambda`` (seeded parametric bootstrap)
-applied to every ``u_c``; it leaves out the uncertainty of the balance
-between the components, which moves where the alarms fall more than how
-many there are.
+A statistic whose run peaks are all equal (a residual the noise does not
+reach, on a path every run repeats) has nothing to fit across runs: the runs
+repeat one run, and that run's windows are the blocks instead.
+
+The confidence interval is that of ``lambda`` (seeded parametric bootstrap of
+the run peaks) applied to every ``u_c``; it leaves out the uncertainty of the
+balance between the components, which moves where the alarms fall more than
+how many there are. A 1/h threshold from runs of 10 s is the run peaks'
+quantile at 1/360: a few hundred runs put it within its interval, a few dozen
+do not hold the motions whose torques are largest (``CAMPAIGNS.md`` gives
+the held-out counts).
 """
 
 from __future__ import annotations
@@ -39,11 +55,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import CalibrationError, ParameterError
 from ..thresholds import ThresholdFit, fit_threshold
 from .detectors import Detector, component_names, parse_detector
 
-__all__ = ["DetectorCalibration", "Calibration", "calibrate", "load_calibration"]
+__all__ = ["DetectorCalibration", "Calibration", "calibrate", "cluster_size", "load_calibration"]
 
 
 @dataclass(frozen=True)
@@ -56,7 +72,8 @@ class DetectorCalibration:
         ci_low, ci_high: their confidence bounds.
         false_alarms_per_hour: the rate the fitted tail gives at the thresholds.
         observed_false_alarms: windows of the calibration data above the thresholds.
-        scale: the fit of ``lambda`` (None when loaded from a file).
+        cluster_size: windows above the level per run above it, where the highest runs peak (``k``).
+        scale: the fit of ``lambda`` to the run peaks (None when loaded from a file).
     """
 
     detector: str
@@ -65,6 +82,7 @@ class DetectorCalibration:
     ci_high: tuple[float, ...]
     false_alarms_per_hour: float
     observed_false_alarms: int
+    cluster_size: float = 1.0
     scale: ThresholdFit | None = None
 
     def array(self) -> np.ndarray:
@@ -79,8 +97,9 @@ class Calibration:
         robot, case: what they were calibrated for.
         n: joints.
         target_false_alarms_per_hour: the rate ``X``.
-        window: block length [s].
+        window: the windows' length [s] (false alarms are counted per window).
         windows: collision-free windows used; quiet_hours: their time [h].
+        runs: the collision-free runs they came from; block: a run's quiet time [s], the fit's block.
         detectors: by name.
         source: the file it was read from, or None.
     """
@@ -92,6 +111,8 @@ class Calibration:
     window: float
     windows: int
     quiet_hours: float
+    runs: int
+    block: float
     detectors: dict[str, DetectorCalibration] = field(default_factory=dict)
     source: str | None = None
 
@@ -109,6 +130,8 @@ class Calibration:
             "window": self.window,
             "windows": self.windows,
             "quiet_hours": self.quiet_hours,
+            "runs": self.runs,
+            "block": self.block,
             "detectors": {},
         }
         for name, d in self.detectors.items():
@@ -120,6 +143,7 @@ class Calibration:
                        det.thresholds_entry(np.asarray(d.ci_high), self.n)],
                 "components": [component_names(self.n)[c] for c in det.components(self.n)],
                 "observed_false_alarms": d.observed_false_alarms,
+                "cluster_size": d.cluster_size,
             }
             if d.scale is not None:
                 entry["fit"] = {k: v for k, v in d.scale.to_dict().items() if k != "rate_per_hour"}
@@ -169,31 +193,35 @@ def load_calibration(path: str | Path) -> Calibration:
                 raise ValueError(f"detector {name!r} has {len(eps)} thresholds, expected {det.components(n).size}")
             lo, hi = (_flat(x) for x in e["ci"])
             dets[det.name] = DetectorCalibration(det.name, tuple(eps), tuple(lo), tuple(hi),
-                                                 float(e["false_alarms_per_hour"]), int(e.get("observed_false_alarms", 0)))
+                                                 float(e["false_alarms_per_hour"]), int(e.get("observed_false_alarms", 0)),
+                                                 float(e.get("cluster_size", 1.0)))
         return Calibration(str(d["robot"]), str(d["case"]), n, float(d["target_false_alarms_per_hour"]),
-                           float(d["window"]), int(d["windows"]), float(d["quiet_hours"]), dets, str(p))
+                           float(d["window"]), int(d["windows"]), float(d["quiet_hours"]), int(d["runs"]),
+                           float(d["block"]), dets, str(p))
     except FileNotFoundError as exc:
         raise ParameterError("calibration", str(p), "no such file") from exc
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ParameterError("calibration", str(p), f"is not a campaign's calibration.json ({exc})") from exc
 
 
-def _rate(fit: ThresholdFit, level: float) -> float:
-    """False alarms per hour the fitted tail gives at ``level``."""
+def _rate(fit: ThresholdFit, level: float, cluster: float = 1.0) -> float:
+    """Alarm windows per hour the fitted tail of run peaks gives at ``level``, ``cluster`` windows per alarming run."""
     from scipy import stats
 
     if not fit.params:
-        return 0.0 if level >= fit.threshold else 3600.0 / fit.window
+        return 0.0 if level >= fit.threshold else 3600.0 * cluster / fit.window
     dist = stats.gumbel_r if fit.distribution == "gumbel" else stats.genextreme
-    return float(dist.sf(level, *fit.params)) * 3600.0 / fit.window
+    return float(dist.sf(level, *fit.params)) * 3600.0 * cluster / fit.window
 
 
 #: A fitted tail is refused when its own data exceed its threshold this improbably often (Poisson tail).
 TAIL_CHECK_LEVEL = 0.01
+#: The cluster size is measured on the runs whose peaks are this fraction of the highest (at least 5 runs).
+CLUSTER_TOP = 0.05
 
 
 def _consistent(z: np.ndarray, level: float, expected: float) -> bool:
-    """True unless more windows of ``z`` exceed ``level`` than a Poisson count of mean ``expected`` gives
+    """True unless more of ``z`` exceed ``level`` than a Poisson count of mean ``expected`` gives
     with probability at least :data:`TAIL_CHECK_LEVEL`."""
     from scipy import stats
 
@@ -201,21 +229,20 @@ def _consistent(z: np.ndarray, level: float, expected: float) -> bool:
     return observed == 0 or float(stats.poisson.sf(observed - 1, expected)) >= TAIL_CHECK_LEVEL
 
 
-def _checked_tail(fit: ThresholdFit, z: np.ndarray, window: float, rate: float, seed: int) -> ThresholdFit:
-    """``fit``, or a heavier tail when the calibration windows themselves refute it.
+def _checked_tail(fit: ThresholdFit, z: np.ndarray, block: float, rate: float, seed: int) -> ThresholdFit:
+    """``fit``, or a heavier tail when the calibration blocks themselves refute it.
 
-    At ``rate`` alarms per hour about ``W rate w / 3600`` of the ``W`` windows
-    should exceed the threshold. When far more do (a mixture of motions whose
-    noise scales with the torque has a heavier tail than one Gumbel), the GEV
-    is fitted instead; if its threshold is refuted too, the threshold is raised
-    to the smallest level the windows do not refute (the fit's parameters are
-    kept for the rate it reports).
+    At ``rate`` per hour about ``B rate T / 3600`` of the ``B`` blocks of ``T``
+    seconds should exceed the threshold. When far more do, the GEV is fitted
+    instead; if its threshold is refuted too, the threshold is raised to the
+    smallest level the blocks do not refute (the fit's parameters are kept for
+    the rate it reports).
     """
-    expected = z.size * rate * window / 3600.0
+    expected = z.size * rate * block / 3600.0
     if _consistent(z, fit.threshold, expected):
         return fit
     if fit.distribution == "gumbel":
-        gev = fit_threshold(z, window, rate, distribution="gev", seed=seed)
+        gev = fit_threshold(z, block, rate, distribution="gev", seed=seed, block="run")
         if _consistent(z, gev.threshold, expected):
             return gev
         fit = gev
@@ -223,7 +250,7 @@ def _checked_tail(fit: ThresholdFit, z: np.ndarray, window: float, rate: float, 
     for level in ordered:
         if _consistent(z, float(level), expected):
             break
-    else:  # pragma: no cover - the largest window is always consistent
+    else:  # pragma: no cover - the largest block is always consistent
         level = float(ordered[0])
     scale = float(level) / fit.threshold
     return dataclasses.replace(
@@ -231,10 +258,59 @@ def _checked_tail(fit: ThresholdFit, z: np.ndarray, window: float, rate: float, 
     )
 
 
+def cluster_size(z: Sequence[np.ndarray], top: float = CLUSTER_TOP) -> float:
+    """Windows above the level per run above it, at the level the highest ``top`` of the runs reach.
+
+    Args:
+        z: one array of window statistics per run.
+        top: the fraction of the runs (at least 5, at most all) whose peaks set the level.
+
+    Returns:
+        ``k >= 1``: how many windows an alarming run holds on average. Measured
+        below the threshold it is an upper estimate (clusters shrink as the
+        level rises), so ``X / k`` alarming runs per hour do not undercount.
+    """
+    peaks = np.array([float(np.max(x)) for x in z])
+    m = min(peaks.size, max(5, int(np.ceil(top * peaks.size))))
+    level = np.sort(peaks)[-m]
+    counts = [int(np.count_nonzero(x >= level)) for x, pk in zip(z, peaks, strict=True) if pk >= level]
+    return max(1.0, float(np.mean(counts)))
+
+
+def _runs(peaks: np.ndarray, counts: Any) -> np.ndarray:
+    """The windows' peaks as (runs, windows per run, components); ParameterError for counts that do not fit."""
+    c = np.asarray(counts)
+    if c.ndim != 1 or c.size == 0 or not np.issubdtype(c.dtype, np.integer) or np.any(c <= 0):
+        raise ParameterError("counts", counts, "must be the windows of each run: positive integers, one per run")
+    if int(c.sum()) != peaks.shape[0]:
+        raise ParameterError("counts", f"sum {int(c.sum())}", f"must add up to the {peaks.shape[0]} windows of peaks")
+    if np.any(c != c[0]):
+        raise ParameterError("counts", sorted(set(c.tolist())),
+                             "must be equal: the runs' peaks are the blocks of one fit, each of one run's quiet time")
+    return peaks.reshape(c.size, int(c[0]), peaks.shape[1])
+
+
+def _level(windows: np.ndarray, window: float, rate: float, kw: dict[str, Any], name: str) -> ThresholdFit:
+    """The fit of one statistic's (runs, windows) peaks for ``rate``: its run peaks', or, when every run
+    gives the same peaks (a deterministic residual, the same path in every run: the runs repeat one run),
+    that run's windows', the only variation there is."""
+    run_peaks = windows.max(axis=1)
+    if np.ptp(run_peaks) > 0.0:
+        return fit_threshold(run_peaks, windows.shape[1] * window, rate, **kw)
+    try:
+        return fit_threshold(windows[0], window, rate, **{**kw, "block": "window"})
+    except CalibrationError as exc:
+        raise CalibrationError(
+            f"every run gives the same peaks of {name} (a residual the noise does not reach, on a path every run "
+            f"repeats), so one run's windows are all the data: {exc}; longer runs give more", exc.value,
+        ) from exc
+
+
 def calibrate(
     peaks: np.ndarray,
     detectors: Sequence[str | Detector],
     *,
+    counts: Sequence[int] | np.ndarray,
     n: int,
     rate_per_hour: float,
     window: float,
@@ -246,8 +322,9 @@ def calibrate(
     """The thresholds of every detector (see the module docstring).
 
     Args:
-        peaks: (W, 1 + 2n) window peaks of the components, pooled over collision-free runs.
+        peaks: (W, 1 + 2n) window peaks of the components of collision-free runs, run after run.
         detectors: names or :class:`Detector` objects.
+        counts: the windows of each run (equal, adding up to W).
         n: joints.
         rate_per_hour: the target ``X``.
         window: the windows' length [s].
@@ -256,28 +333,40 @@ def calibrate(
         seed: of the bootstrap.
 
     Raises:
-        CalibrationError: the data cannot support the rate (too few windows, too much extrapolation).
+        CalibrationError: the runs cannot support the rate (too few runs, too much extrapolation).
+        ParameterError: peaks or counts of the wrong shape.
     """
     peaks = np.asarray(peaks, dtype=float)
     if peaks.ndim != 2 or peaks.shape[1] != 1 + 2 * n:
         raise ParameterError("peaks", peaks.shape, f"must be (windows, {1 + 2 * n})")
-    kw = {"distribution": distribution, "seed": seed}
-    levels = np.array([fit_threshold(peaks[:, c], window, rate_per_hour, **kw).threshold for c in range(peaks.shape[1])])
+    per_run = _runs(peaks, counts)
+    R, k = per_run.shape[:2]
+    block = k * float(window)
+    kw = {"distribution": distribution, "seed": seed, "block": "run"}
+    names = component_names(n)
+    levels = np.array([_level(per_run[:, :, c], float(window), rate_per_hour, kw, names[c]).threshold
+                       for c in range(peaks.shape[1])])
     levels = np.where(levels > 0.0, levels, np.finfo(float).tiny)
     out: dict[str, DetectorCalibration] = {}
     for item in detectors:
         det = item if isinstance(item, Detector) else parse_detector(item)
         comps = det.components(n)
         u = levels[comps]
-        z = (peaks[:, comps] / u).max(axis=1)
-        fit = fit_threshold(z, window, rate_per_hour, **kw)
-        fit = _checked_tail(fit, z, window, rate_per_hour, seed)
+        z = (per_run[:, :, comps] / u).max(axis=2)  # (R, k) window statistics
+        Z = z.max(axis=1)
+        if np.ptp(Z) > 0.0:
+            cluster = cluster_size(list(z))
+            run_rate = rate_per_hour / cluster
+            fit = fit_threshold(Z, block, run_rate, **kw)
+            fit = _checked_tail(fit, Z, block, run_rate, seed)
+        else:  # every run the same (a residual noise does not reach): one run's windows are the blocks
+            cluster = 1.0
+            fit = _level(z, float(window), rate_per_hour, kw, det.name)
         eps = fit.threshold * u
         observed = int(np.count_nonzero(z > fit.threshold))
         out[det.name] = DetectorCalibration(
             det.name, tuple(float(x) for x in eps), tuple(float(x) for x in fit.ci_low * u),
-            tuple(float(x) for x in fit.ci_high * u), _rate(fit, fit.threshold), observed, fit,
+            tuple(float(x) for x in fit.ci_high * u), _rate(fit, fit.threshold, cluster), observed, cluster, fit,
         )
     W = peaks.shape[0]
-    return Calibration(robot, case, n, float(rate_per_hour), float(window), W, W * window / 3600.0, out)
-
+    return Calibration(robot, case, n, float(rate_per_hour), float(window), W, W * window / 3600.0, R, block, out)

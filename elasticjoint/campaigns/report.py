@@ -167,7 +167,9 @@ def report_markdown(result: CampaignResult, heading: str = "#", figures: str = "
         f"{h}# Thresholds for {cal.target_false_alarms_per_hour:g} false alarm(s) per hour"
         + (f" (from {cal.source})" if cal.source and not cal.source.endswith("thresholds.json") else ""),
         "",
-        f"From {cal.windows} collision-free windows ({cal.quiet_hours:.3g} h), Gumbel tails of the window peaks.",
+        f"From {cal.runs} collision-free runs ({cal.quiet_hours:.3g} h in {cal.windows} windows): Gumbel tails of the "
+        f"runs' peaks (blocks of {cal.block:g} s), for alarm windows per hour (cluster sizes: "
+        + ", ".join(f"{k} {d.cluster_size:.2g}" for k, d in cal.detectors.items()) + ").",
         "",
         calibration_table(cal),
         "",

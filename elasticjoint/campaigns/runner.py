@@ -243,13 +243,13 @@ def preflight(config: CampaignConfig, calibration_file: str | Path | None) -> Ca
         parse_detector(d)
     base_scenario(config)
     campaign_robot(config.robot)
-    windows = config.runs * int(np.floor(config.duration / config.window + 1e-9))
     if calibration_file is not None:
         cal = load_calibration(calibration_file)
         cal.check_for(config.robot, config.case, config.detectors)
         return cal
-    # windows of the collision-free runs: the twins or the runs; the data must support the rate
-    check_calibration_data(windows, config.window, config.target_false_alarms_per_hour)
+    # the collision-free runs (the twins or the runs) are the fit's blocks; they must support the rate
+    block = int(np.floor(config.duration / config.window + 1e-9)) * config.window
+    check_calibration_data(config.runs, block, config.target_false_alarms_per_hour, block="run")
     return None
 
 
@@ -324,6 +324,7 @@ def run_campaign(
         sim_wall += time.perf_counter() - t0 if todo else 0.0
         free = [np.load(free_path(c)) for c in range(len(plan))]
         peaks = np.concatenate([f["peaks"] for f in free])
+        counts = np.concatenate([f["counts"] for f in free])
 
         # the thresholds
         cal_path = state / "thresholds.json"
@@ -332,7 +333,7 @@ def run_campaign(
         elif cal_path.exists():  # resumed: the thresholds the finished chunks were evaluated at
             cal = load_calibration(cal_path)
         else:
-            cal = calibrate(peaks, config.detectors, n=n, rate_per_hour=config.target_false_alarms_per_hour,
+            cal = calibrate(peaks, config.detectors, counts=counts, n=n, rate_per_hour=config.target_false_alarms_per_hour,
                             window=config.window, robot=config.robot, case=config.case)
             _atomic_write(cal_path, cal.write)
         eps = {k: list(v.thresholds) for k, v in cal.detectors.items()}
