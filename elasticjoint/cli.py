@@ -162,12 +162,14 @@ def campaign_command(args: argparse.Namespace) -> None:
         progress=not args.quiet,
     )
     table = summarize(result.rows)
+    thresholds = result.calibration.to_dict()["detectors"]
     for _, row in table.iterrows():
         detected = row.get("detection_probability", float("nan"))
         delay = row.get("delay_median", float("nan"))
+        hits = (f"detected {100 * detected:5.1f} %  " if detected == detected else "") + (
+            f"delay median {1e3 * delay:6.1f} ms  " if delay == delay else "")
         print(
-            f"{row['detector']:<16} threshold {result.calibration.to_dict()['detectors'][row['detector']]['threshold']}  "
-            f"detected {100 * detected:5.1f} %  delay median {1e3 * delay:6.1f} ms  "
+            f"{row['detector']:<16} threshold {thresholds[row['detector']]['threshold']}  {hits}"
             f"false alarms {row['false_alarms']} in {row['quiet_hours']:.3g} h"
         )
     print(f"simulated {result.simulated_seconds:g} s at {result.throughput:.1f} s per wall second "

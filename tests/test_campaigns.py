@@ -327,6 +327,18 @@ def test_held_out_calibration_and_wrong_calibration(local_campaign, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_cli_held_out_check_prints_false_alarms_and_no_empty_rates(local_campaign, tmp_path, capsys):
+    cfg, out, _ = local_campaign
+    args = ["campaign", "--runs", "2", "--duration", "5", "--seed", "99", "--contacts", "none", "--quiet",
+            "--scheduler", "sync", "--calibration", str(out / "calibration.json"), "--out", str(tmp_path / "h")]
+    assert main(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = [x for x in lines if x.split()[0] in cfg.detectors]
+    assert len(rows) == len(cfg.detectors)
+    assert all("false alarms" in x and "in 0.00278 h" in x and "nan" not in x and "detected" not in x for x in rows)
+    assert lines[-1].startswith("simulated 10 s")
+
+
 def test_cli_bad_input_leaves_nothing(tmp_path, capsys):
     d = tmp_path / "bad"
     assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--detector", "sigmaa", "--quiet"]) == 2
