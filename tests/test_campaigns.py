@@ -204,6 +204,31 @@ def test_runs_that_repeat_one_run_are_fitted_by_its_windows():
         calibrate(short, ["r_total"], counts=[12] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
 
 
+def test_calibration_file_round_trip_and_files_that_are_not_one(tmp_path):
+    from scipy import stats
+
+    rng = np.random.default_rng(2)
+    peaks = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=(30 * 40, 5), random_state=rng)
+    cal = calibrate(peaks, ["sigma", "r"], counts=[40] * 30, n=2, rate_per_hour=1.0, window=0.25, robot="x", case="y")
+    path = tmp_path / "calibration.json"
+    cal.write(path)
+    back = load_calibration(path)
+    assert (back.runs, back.block, back.windows) == (30, 10.0, 1200)
+    for name, d in cal.detectors.items():
+        assert back.detectors[name].thresholds == pytest.approx(d.thresholds, rel=1e-15)
+        assert back.detectors[name].cluster_size == d.cluster_size
+    old = json.loads(path.read_text())
+    del old["runs"]  # a file without the runs its thresholds came from
+    path.write_text(json.dumps(old))
+    with pytest.raises(ParameterError, match="is not a campaign's calibration.json \\(no key 'runs'\\)"):
+        load_calibration(path)
+    path.write_text("{not json")
+    with pytest.raises(ParameterError, match="calibration.json"):
+        load_calibration(path)
+    with pytest.raises(ParameterError, match="no such file"):
+        load_calibration(tmp_path / "missing.json")
+
+
 def test_calibration_refuses_what_the_data_cannot_support():
     peaks = np.ones((30, 3)) + np.linspace(0, 1, 30)[:, None]
     with pytest.raises(CalibrationError, match="0.001/h"):

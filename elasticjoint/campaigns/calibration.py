@@ -200,7 +200,9 @@ def load_calibration(path: str | Path) -> Calibration:
                            float(d["block"]), dets, str(p))
     except FileNotFoundError as exc:
         raise ParameterError("calibration", str(p), "no such file") from exc
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except KeyError as exc:
+        raise ParameterError("calibration", str(p), f"is not a campaign's calibration.json (no key {exc})") from exc
+    except (OSError, ValueError, TypeError) as exc:
         raise ParameterError("calibration", str(p), f"is not a campaign's calibration.json ({exc})") from exc
 
 
