@@ -364,6 +364,15 @@ def test_cli_held_out_check_prints_false_alarms_and_no_empty_rates(local_campaig
     assert lines[-1].startswith("simulated 10 s")
 
 
+def test_runs_that_cannot_be_calibrated_leave_no_campaign(tmp_path):
+    """The report's path in every run, runs of 3 s: the total momentum residual (no torque sensor in it)
+    repeats one run's 12 windows, too few for a tail; the new directory is removed again."""
+    cfg = CampaignConfig(seed=4, **{**SMALL, "duration": 3.0})
+    with pytest.raises(CalibrationError, match="every run gives the same peaks of r_total_1"):
+        run_campaign(cfg, tmp_path / "c", scheduler="sync", progress=False)
+    assert not (tmp_path / "c").exists()
+
+
 def test_cli_bad_input_leaves_nothing(tmp_path, capsys):
     d = tmp_path / "bad"
     assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--detector", "sigmaa", "--quiet"]) == 2

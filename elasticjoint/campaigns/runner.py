@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -38,7 +39,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..errors import ParameterError
+from ..errors import CalibrationError, ParameterError
 from ..experiments import prepare_run
 from ..simulation import simulate_runs
 from ..thresholds import check_calibration_data, window_maxima
@@ -286,6 +287,7 @@ def run_campaign(
     _check_state(out, config, cal_file)
     n = campaign_robot(config.robot).n
     plan = chunks(config)
+    fresh = not out.exists()  # made by this call: removed again if the runs cannot be calibrated
     with open_client(scheduler, workers) as client:
         nworkers = _worker_count(client)
         out.mkdir(parents=True, exist_ok=True)
@@ -333,8 +335,16 @@ def run_campaign(
         elif cal_path.exists():  # resumed: the thresholds the finished chunks were evaluated at
             cal = load_calibration(cal_path)
         else:
-            cal = calibrate(peaks, config.detectors, counts=counts, n=n, rate_per_hour=config.target_false_alarms_per_hour,
-                            window=config.window, robot=config.robot, case=config.case)
+            try:
+                cal = calibrate(peaks, config.detectors, counts=counts, n=n,
+                                rate_per_hour=config.target_false_alarms_per_hour, window=config.window,
+                                robot=config.robot, case=config.case)
+            except CalibrationError:  # what the runs hold cannot give the thresholds: leave no campaign behind
+                if bar is not None:
+                    bar.close()
+                if fresh:
+                    shutil.rmtree(out, ignore_errors=True)
+                raise
             _atomic_write(cal_path, cal.write)
         eps = {k: list(v.thresholds) for k, v in cal.detectors.items()}
         eps_arr = {k: np.asarray(v) for k, v in eps.items()}
