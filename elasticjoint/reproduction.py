@@ -701,7 +701,7 @@ def render_momentum_section(summary: dict[str, Any]) -> list[str]:
     if noisy:
         lines.append(
             "- Noisy and friction cases: the link-side r sees the torque-sensor noise directly (white, "
-            "std of r about std(noise) sqrt(K_I T / 4)) and the encoder and velocity noise through the "
+            "std of r about std(noise) sqrt(K_I T / 2)) and the encoder and velocity noise through the "
             "momentum difference (std of r about K_I std(p noise)); r_total is immune to torque-sensor "
             "noise but reads any error of its friction model as an external torque (the "
             "no-friction-model case: D_v theta_dot). The table above gives each case's quiet peaks "

@@ -14,6 +14,7 @@ from elasticjoint.campaigns import (
     LinkSurfaces,
     calibrate,
     chunks,
+    component_matrix,
     component_names,
     draw_run,
     load_calibration,
@@ -108,7 +109,7 @@ def test_calibration_hits_the_rate_on_gumbel_peaks():
     rng = np.random.default_rng(1)
     n, R, k, w = 2, 400, 40, 0.25
     peaks = np.column_stack([stats.gumbel_r.rvs(loc=1.0 + c, scale=0.2, size=R * k, random_state=rng)
-                             for c in range(1 + 2 * n)])
+                             for c in range(1 + 3 * n)])
     cal = calibrate(peaks, ["sigma", "r", "any(sigma,r)"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
                     robot="x", case="y")
     assert (cal.runs, cal.block, cal.windows) == (R, k * w, R * k)
@@ -145,7 +146,7 @@ def test_runs_of_different_motions_are_calibrated_as_runs_not_as_pooled_windows(
     R, k, w, spread = 240, 40, 0.25, 0.3
     s = np.repeat(np.exp(spread * rng.standard_normal(R)), k)
     peaks = stats.gumbel_r.rvs(loc=s, scale=0.2 * s, random_state=rng)
-    cal = calibrate(np.column_stack([peaks] * 3), ["sigma"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w,
+    cal = calibrate(np.column_stack([peaks] * 4), ["sigma"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w,
                     robot="x", case="y")
     d = cal.detectors["sigma"]
     assert 0.3 < _mixture_rate(d.thresholds[0], spread, w) <= 1.0
@@ -169,14 +170,14 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
     plain = fit_threshold(run_peaks, k * w, 1.0)  # the bare Gumbel fit of the runs' peaks
     expected = R * 1.0 * k * w / 3600
     assert not _consistent(run_peaks, plain.threshold, expected)
-    cal = calibrate(np.column_stack([mixture] * (1 + 2 * n)), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0,
+    cal = calibrate(np.column_stack([mixture] * (1 + 3 * n)), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0,
                     window=w, robot="x", case="y")
     eps = cal.detectors["sigma"].thresholds[0]
     assert eps > plain.threshold
     assert _consistent(run_peaks, eps, expected / cal.detectors["sigma"].cluster_size)
     # runs of one Gumbel keep their Gumbel fit
     clean = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=R * k, random_state=rng)
-    kept = calibrate(np.column_stack([clean] * 3), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
+    kept = calibrate(np.column_stack([clean] * 4), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
                      robot="x", case="y")
     c = kept.detectors["sigma"].cluster_size
     assert kept.detectors["sigma"].thresholds[0] == pytest.approx(
@@ -192,14 +193,14 @@ def test_runs_that_repeat_one_run_are_fitted_by_its_windows():
     R, k, w = 30, 40, 0.25
     one = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=k, random_state=rng)
     noisy = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=R * k, random_state=rng)
-    peaks = np.column_stack([noisy, noisy, np.tile(one, R)])  # sigma, r_1, r_total_1
+    peaks = np.column_stack([noisy, noisy, np.tile(one, R), noisy])  # sigma, r_1, r_total_1, r_scaled_1
     cal = calibrate(peaks, ["r_total", "r"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
     d = cal.detectors["r_total"]
     alone = fit_threshold(one, w, 1.0)
     assert d.thresholds[0] == pytest.approx(alone.threshold, rel=1e-9) and d.thresholds[0] > one.max()
     assert d.scale.window == w and d.cluster_size == 1.0 and d.false_alarms_per_hour == pytest.approx(1.0)
     assert cal.detectors["r"].scale.window == k * w  # the noisy one keeps the runs as blocks
-    short = peaks.reshape(R, k, 3)[:, :12].reshape(-1, 3)  # runs of 3 s: 12 windows, too few for a tail
+    short = peaks.reshape(R, k, 4)[:, :12].reshape(-1, 4)  # runs of 3 s: 12 windows, too few for a tail
     with pytest.raises(CalibrationError, match="every run gives the same peaks of r_total_1.*only 12"):
         calibrate(short, ["r_total"], counts=[12] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
 
@@ -208,7 +209,7 @@ def test_calibration_file_round_trip_and_files_that_are_not_one(tmp_path):
     from scipy import stats
 
     rng = np.random.default_rng(2)
-    peaks = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=(30 * 40, 5), random_state=rng)
+    peaks = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=(30 * 40, 7), random_state=rng)
     cal = calibrate(peaks, ["sigma", "r"], counts=[40] * 30, n=2, rate_per_hour=1.0, window=0.25, robot="x", case="y")
     path = tmp_path / "calibration.json"
     cal.write(path)
@@ -230,7 +231,7 @@ def test_calibration_file_round_trip_and_files_that_are_not_one(tmp_path):
 
 
 def test_calibration_refuses_what_the_data_cannot_support():
-    peaks = np.ones((30, 3)) + np.linspace(0, 1, 30)[:, None]
+    peaks = np.ones((30, 4)) + np.linspace(0, 1, 30)[:, None]
     with pytest.raises(CalibrationError, match="0.001/h"):
         calibrate(peaks, ["sigma"], counts=[1] * 30, n=1, rate_per_hour=1e-3, window=0.25, robot="x", case="y")
     with pytest.raises(CalibrationError, match="only 5 collision-free runs"):
@@ -244,7 +245,14 @@ def test_calibration_refuses_what_the_data_cannot_support():
 def test_detectors_and_bad_names():
     assert parse_detector("any(sigma, r)").leaves == ("sigma", "r")
     assert list(parse_detector("r_total").components(3)) == [4, 5, 6]
-    assert component_names(2) == ("sigma", "r_1", "r_2", "r_total_1", "r_total_2")
+    assert list(parse_detector("r_scaled").components(3)) == [7, 8, 9]
+    assert component_names(2) == ("sigma", "r_1", "r_2", "r_total_1", "r_total_2", "r_scaled_1", "r_scaled_2")
+    level = np.array([[2.0, 4.0], [0.5, 1.0]])
+    X = component_matrix({"sigma": np.array([-1.0, 2.0]), "r": np.array([[1.0, -2.0], [0.1, 0.3]]),
+                          "r_total": np.array([[-3.0, 4.0], [0.0, 0.0]]), "tau_level": level}, 2)
+    np.testing.assert_array_equal(X, [[1, 1, 2, 3, 4, 0.5, 0.5], [2, 0.1, 0.3, 0, 0, 0.2, 0.3]])
+    with pytest.raises(ParameterError, match="tau_level"):
+        component_matrix({"sigma": np.zeros(2), "r": np.zeros((2, 2)), "r_total": np.zeros((2, 2))}, 2)
     for bad in ("foo", "any(sigma)", "all(sigma,r)", "any(sigma,sigma)"):
         with pytest.raises(ParameterError, match="detector"):
             parse_detector(bad)

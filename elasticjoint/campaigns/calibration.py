@@ -324,7 +324,8 @@ def calibrate(
     """The thresholds of every detector (see the module docstring).
 
     Args:
-        peaks: (W, 1 + 2n) window peaks of the components of collision-free runs, run after run.
+        peaks: (W, 1 + 3n) window peaks of the components (:func:`~.detectors.component_names`) of
+            collision-free runs, run after run.
         detectors: names or :class:`Detector` objects.
         counts: the windows of each run (equal, adding up to W).
         n: joints.
@@ -339,13 +340,13 @@ def calibrate(
         ParameterError: peaks or counts of the wrong shape.
     """
     peaks = np.asarray(peaks, dtype=float)
-    if peaks.ndim != 2 or peaks.shape[1] != 1 + 2 * n:
-        raise ParameterError("peaks", peaks.shape, f"must be (windows, {1 + 2 * n})")
+    names = component_names(n)
+    if peaks.ndim != 2 or peaks.shape[1] != len(names):
+        raise ParameterError("peaks", peaks.shape, f"must be (windows, {len(names)}): the columns {', '.join(names)}")
     per_run = _runs(peaks, counts)
     R, k = per_run.shape[:2]
     block = k * float(window)
     kw = {"distribution": distribution, "seed": seed, "block": "run"}
-    names = component_names(n)
     levels = np.array([_level(per_run[:, :, c], float(window), rate_per_hour, kw, names[c]).threshold
                        for c in range(peaks.shape[1])])
     levels = np.where(levels > 0.0, levels, np.finfo(float).tiny)

@@ -5,10 +5,15 @@ A detector is a leaf or an any-of rule over leaves:
 * ``"sigma"``: the energy residual, ``|sigma| > eps_sigma``;
 * ``"r"``: the link momentum residual, any joint ``|r_j| > eps_j``;
 * ``"r_total"``: the total momentum residual, any joint ``|r_total,j| > eps_j``;
+* ``"r_scaled"``: the link momentum residual against thresholds that follow
+  the measured joint torque, any joint ``|r_j| > eps_j L_j`` with ``L`` the
+  torque level of :class:`~elasticjoint.monitors.torque_level.TorqueLevel`
+  (the torque sensors' noise, and so ``r``'s, is a fraction of the torque);
 * ``"any(sigma,r)"`` (any leaves): fires when one of its leaves fires.
 
 Every detector reads the same component matrix of a run, ``|sigma|``,
-``|r_1| .. |r_n|``, ``|r_total,1| .. |r_total,n|`` (:func:`component_matrix`),
+``|r_1| .. |r_n|``, ``|r_total,1| .. |r_total,n|``, ``|r_1| / L_1 .. |r_n| / L_n``
+(:func:`component_matrix`),
 and fires while its statistic ``z = max_c |x_c| / eps_c`` over its
 components exceeds 1. Scaling every ``eps_c`` by ``s`` moves it along its ROC
 curve: it fires at scale ``s`` where ``z > s``.
@@ -24,12 +29,16 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["LEAVES", "Detector", "parse_detector", "component_names", "component_matrix"]
+__all__ = ["LEAVES", "MOMENTUM_LEAVES", "RESIDUAL_OF", "LEVEL_SIGNAL", "Detector", "parse_detector", "component_names", "component_matrix"]
 
 #: The leaf detectors: the monitors' signal names.
-LEAVES = ("sigma", "r", "r_total")
+LEAVES = ("sigma", "r", "r_total", "r_scaled")
 #: Leaves that carry a momentum residual (isolation and identification read them).
-MOMENTUM_LEAVES = ("r", "r_total")
+MOMENTUM_LEAVES = ("r", "r_total", "r_scaled")
+#: The logged momentum residual each momentum leaf reads (identification: ``F = (J^T)^+ r``).
+RESIDUAL_OF = {"r": "r", "r_total": "r_total", "r_scaled": "r"}
+#: The signal of the torque level ``L`` (:class:`~elasticjoint.monitors.torque_level.TorqueLevel`).
+LEVEL_SIGNAL = "tau_level"
 
 
 @dataclass(frozen=True)
@@ -73,7 +82,9 @@ def _leaf_columns(leaf: str, n: int) -> list[int]:
         return [0]
     if leaf == "r":
         return list(range(1, 1 + n))
-    return list(range(1 + n, 1 + 2 * n))
+    if leaf == "r_total":
+        return list(range(1 + n, 1 + 2 * n))
+    return list(range(1 + 2 * n, 1 + 3 * n))
 
 
 def parse_detector(name: str) -> Detector:
@@ -95,18 +106,21 @@ def parse_detector(name: str) -> Detector:
 
 
 def component_names(n: int) -> tuple[str, ...]:
-    """The columns of :func:`component_matrix`: sigma, r_1..r_n, r_total_1..r_total_n."""
-    return ("sigma", *(f"r_{j + 1}" for j in range(n)), *(f"r_total_{j + 1}" for j in range(n)))
+    """The columns of :func:`component_matrix`: sigma, r_1..r_n, r_total_1..r_total_n, r_scaled_1..r_scaled_n."""
+    return ("sigma", *(f"{leaf}_{j + 1}" for leaf in ("r", "r_total", "r_scaled") for j in range(n)))
 
 
 def component_matrix(signals: Mapping[str, np.ndarray], n: int) -> np.ndarray:
-    """``|sigma|, |r_1..n|, |r_total,1..n|`` of one run, (N, 1 + 2n)."""
+    """``|sigma|, |r_1..n|, |r_total,1..n|, |r_1..n| / L_1..n`` of one run, (N, 1 + 3n)."""
     try:
-        sigma, r, r_total = signals["sigma"], signals["r"], signals["r_total"]
+        sigma, r, r_total, level = signals["sigma"], signals["r"], signals["r_total"], signals[LEVEL_SIGNAL]
     except KeyError as exc:
-        raise ParameterError("signals", sorted(signals), "a campaign run must log sigma, r and r_total") from exc
-    out = np.empty((np.shape(sigma)[0], 1 + 2 * n))
+        raise ParameterError("signals", sorted(signals),
+                             f"a campaign run must log sigma, r, r_total and {LEVEL_SIGNAL}") from exc
+    out = np.empty((np.shape(sigma)[0], 1 + 3 * n))
     out[:, 0] = sigma
     out[:, 1 : 1 + n] = r
-    out[:, 1 + n :] = r_total
-    return np.abs(out, out=out)
+    out[:, 1 + n : 1 + 2 * n] = r_total
+    np.abs(out, out=out)
+    np.divide(out[:, 1 : 1 + n], level, out=out[:, 1 + 2 * n :])
+    return out

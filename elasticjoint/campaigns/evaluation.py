@@ -38,7 +38,7 @@ import pandas as pd
 from ..monitors.momentum import isolate
 from ..robot import ElasticRobot
 from ..thresholds import window_maxima
-from .detectors import Detector, component_matrix, parse_detector
+from .detectors import RESIDUAL_OF, Detector, component_matrix, parse_detector
 from .generator import CampaignConfig, ContactDraw, RunDraw
 
 __all__ = ["COLUMNS", "contact_run_rows", "free_run_rows", "quiet_mask", "summarize", "roc", "breakdown"]
@@ -114,7 +114,7 @@ def contact_run_rows(
         peaks = window_maxima(t, Z, config.window, quiet)
         leaf = det.momentum_leaf
         if leaf is not None and leaf not in ident:
-            r = np.asarray(signals[leaf])
+            r = np.asarray(signals[RESIDUAL_OF[leaf]])
             ident[leaf] = [_identification_error(robot, c, t, q, r, momentum_settling) for c in draw.contacts]
         for j, (c, m) in enumerate(zip(draw.contacts, windows, strict=True)):
             row = _row(draw, False, det, eps)
@@ -152,7 +152,7 @@ def _leaf_of(det: Detector, n: int) -> list[str]:
 def free_run_rows(
     config: CampaignConfig, draw: RunDraw, peaks: np.ndarray, n: int, thresholds: Mapping[str, np.ndarray]
 ) -> list[dict]:
-    """The rows of one collision-free run from its component window peaks (W, 1 + 2n), one per detector."""
+    """The rows of one collision-free run from its component window peaks (W, 1 + 3n), one per detector."""
     rows = []
     for name in config.detectors:
         det = parse_detector(name)

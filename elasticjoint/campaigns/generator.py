@@ -28,8 +28,10 @@ import pinocchio as pin
 from ..contacts import ContactSchedule, PointForce
 from ..errors import ParameterError
 from ..experiments import SCENARIOS, MomentumSettings, Scenario
+from ..monitors.torque_level import TorqueLevel
 from ..robot import ElasticRobot, load_robot
 from ..trajectories import joint_trajectory, report_joint_trajectory
+from .detectors import LEVEL_SIGNAL
 from .surfaces import LinkSurfaces
 
 __all__ = [
@@ -89,6 +91,8 @@ class CampaignConfig:
             released arm's transient follow for about a second).
         start_margin: no contact starts before this time [s].
         chunk: runs per chunk (one batch of the engine, one task of the cluster).
+        torque_floor: the floor of the torque level that scales ``r_scaled``'s thresholds, as a
+            fraction of each joint's effort limit (:func:`torque_level`).
     """
 
     robot: str = REPORT_ROBOT
@@ -98,7 +102,7 @@ class CampaignConfig:
     seed: int = 0
     contacts: str = "random"
     target_false_alarms_per_hour: float = 1.0
-    detectors: tuple[str, ...] = ("sigma", "r", "r_total", "any(sigma,r)")
+    detectors: tuple[str, ...] = ("sigma", "r", "r_total", "r_scaled", "any(sigma,r)")
     magnitude: tuple[float, float] = (5.0, 40.0)
     profiles: tuple[str, ...] = CONTACT_PROFILES
     pulse_duration: tuple[float, float] = (0.02, 0.1)
@@ -112,6 +116,7 @@ class CampaignConfig:
     settle: float = 1.0
     start_margin: float = 0.5
     chunk: int = 50
+    torque_floor: float = 0.01
 
     def __post_init__(self) -> None:
         from .detectors import parse_detector
@@ -128,7 +133,7 @@ class CampaignConfig:
             raise ParameterError("runs", self.runs, "must be a whole number >= 1")
         if int(self.chunk) != self.chunk or self.chunk < 1:
             raise ParameterError("chunk", self.chunk, "must be a whole number >= 1")
-        for name in ("duration", "window", "target_false_alarms_per_hour"):
+        for name in ("duration", "window", "target_false_alarms_per_hour", "torque_floor"):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v > 0.0):
                 raise ParameterError(name, getattr(self, name), "must be a positive number")
@@ -278,6 +283,22 @@ def base_scenario(config: CampaignConfig) -> Scenario:
     if not isinstance(s.monitor.momentum, MomentumSettings) or not s.monitor.momentum.enabled:
         raise ParameterError("case", config.case, "a campaign needs the momentum residuals enabled")
     return s
+
+
+def torque_level(config: CampaignConfig, robot: ElasticRobot) -> TorqueLevel:
+    """The torque-level monitor of the campaign's runs (``r_scaled``'s thresholds follow it): the momentum
+    residual's gain, a floor of ``config.torque_floor`` times each joint's URDF effort limit.
+
+    Raises:
+        ParameterError: a joint without an effort limit (the floor would be zero).
+    """
+    effort = np.asarray(robot.model.effortLimit, dtype=float)[: robot.n]
+    for j, e in enumerate(effort):
+        if not (math.isfinite(e) and e > 0.0):
+            raise ParameterError("robot", config.robot, f"joint {robot.joint_names[j]!r} has effort limit {e:g}: "
+                                 "the torque level's floor is a fraction of it (r_scaled needs it > 0)")
+    gain = base_scenario(config).monitor.momentum.gain
+    return TorqueLevel(robot.n, gain, config.torque_floor * effort, name=LEVEL_SIGNAL)
 
 
 def _report_trajectory(config: CampaignConfig, control_period: float) -> Any:

@@ -26,13 +26,14 @@ of ``workers`` processes (one thread each) on this machine;
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import shutil
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,7 @@ from ..thresholds import check_calibration_data, window_maxima
 from .calibration import Calibration, calibrate, load_calibration
 from .detectors import component_matrix, parse_detector
 from .evaluation import COLUMNS, contact_run_rows, free_run_rows
-from .generator import CampaignConfig, base_scenario, campaign_robot, draw_run, run_scenario_of
+from .generator import CampaignConfig, base_scenario, campaign_robot, draw_run, run_scenario_of, torque_level
 
 __all__ = ["CampaignResult", "run_campaign", "simulate_chunk", "chunks", "open_client", "read_runs"]
 
@@ -108,7 +109,8 @@ def simulate_chunk(
     twin = phase == "free"
     loaded = {config.robot: robot}
     prepared = [prepare_run(run_scenario_of(config, d, twin=twin), _loaded=loaded) for d in draws]
-    results = simulate_runs([p.spec for p in prepared])
+    level = torque_level(config, robot)
+    results = simulate_runs([replace(p.spec, monitors=(*p.spec.monitors, copy.copy(level))) for p in prepared])
     simulated = len(draws) * config.duration
     if twin:
         peaks = [window_maxima(r.t, component_matrix(r.signals, n), config.window) for r in results]
@@ -116,7 +118,7 @@ def simulate_chunk(
             "runs": np.asarray(runs, dtype=np.int64),
             "seeds": np.asarray([d.noise_seed for d in draws], dtype=np.int64),
             "counts": np.asarray([p.shape[0] for p in peaks], dtype=np.int64),
-            "peaks": np.concatenate(peaks) if peaks else np.zeros((0, 1 + 2 * n)),
+            "peaks": np.concatenate(peaks) if peaks else np.zeros((0, 1 + 3 * n)),
             "wall": time.perf_counter() - start,
             "simulated": simulated,
         }
@@ -243,7 +245,7 @@ def preflight(config: CampaignConfig, calibration_file: str | Path | None) -> Ca
     for d in config.detectors:
         parse_detector(d)
     base_scenario(config)
-    campaign_robot(config.robot)
+    torque_level(config, campaign_robot(config.robot))
     if calibration_file is not None:
         cal = load_calibration(calibration_file)
         cal.check_for(config.robot, config.case, config.detectors)

@@ -25,6 +25,7 @@ from .rules import (
     expand_signals,
     momentum_rule,
 )
+from .torque_level import TorqueLevel
 
 __all__ = [
     "EnergyResidual",
@@ -34,6 +35,7 @@ __all__ = [
     "ThresholdDetector",
     "find_events",
     "MomentumResidual",
+    "TorqueLevel",
     "MOMENTUM_VARIANTS",
     "DEFAULT_MOMENTUM_GAIN",
     "signal_names",

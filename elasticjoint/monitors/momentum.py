@@ -57,8 +57,9 @@ torque's elastic oscillation (amplitude ``A``, angular frequency ``w``: the
 3R's elastic modes are at 160, 186 and 329 rad/s), giving
 ``T^2 w^2 A / 12``: at ``T = 1 ms`` that is below 1 % of ``A``. A ``tau_ext`` that varies inside an interval is
 replaced by its interval mean (an O(T) delay of ``T/2``). Sensor noise enters
-``u_k / T`` undivided for ``tau_J`` (white, so ``r`` has std about
-``std(tau_J noise) sqrt(K_I T / 4)``) and divided by ``T`` for momenta (a
+``u_k / T`` undivided for ``tau_J`` (white, so ``r`` has std
+``std(tau_J noise) sqrt((1 - a) / 2)``, about ``sqrt(K_I T / 2)`` of it:
+:mod:`~elasticjoint.monitors.torque_level`) and divided by ``T`` for momenta (a
 difference of noisy momenta, so ``r`` has std about ``K_I std(p noise)``).
 
 The sample-by-sample interface is that of
