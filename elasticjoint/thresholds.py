@@ -61,10 +61,10 @@ class ThresholdFit:
         ci_low, ci_high: its bootstrap confidence interval at ``confidence``.
         confidence: e.g. 0.9.
         rate_per_hour: the target false-alarm rate ``X``.
-        window: block length ``w`` [s].
+        window: block length ``w`` [s] (a window; in a campaign, a whole run).
         windows: number of blocks fitted.
         duration: collision-free time covered by the blocks [s].
-        exceedance_per_window: ``p = X w / 3600``.
+        exceedance_per_window: ``p = X w / 3600``, per block.
         distribution: ``"gumbel"`` or ``"gev"``; params: its scipy parameters.
         largest_peak: the largest block peak seen.
     """
@@ -235,7 +235,7 @@ def fit_threshold(
     """The threshold for ``rate_per_hour`` false alarms from block peaks (see the module docstring).
 
     Raises:
-        CalibrationError: too few windows, or a rate beyond the extrapolation rule.
+        CalibrationError: too few blocks, or a rate beyond the extrapolation rule.
         ParameterError: a non-positive rate or window, an unknown distribution.
     """
     if distribution not in THRESHOLD_DISTRIBUTIONS:

@@ -14,6 +14,7 @@ from elasticjoint.campaigns import (
     LinkSurfaces,
     calibrate,
     chunks,
+    cluster_size,
     component_matrix,
     component_names,
     draw_run,
@@ -172,9 +173,14 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
     assert not _consistent(run_peaks, plain.threshold, expected)
     cal = calibrate(np.column_stack([mixture] * (1 + 3 * n)), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0,
                     window=w, robot="x", case="y")
-    eps = cal.detectors["sigma"].thresholds[0]
-    assert eps > plain.threshold
-    assert _consistent(run_peaks, eps, expected / cal.detectors["sigma"].cluster_size)
+    d = cal.detectors["sigma"]
+    eps = d.thresholds[0]
+    assert eps > plain.threshold and d.method in ("gev", "empirical")
+    assert _consistent(run_peaks, eps, expected / d.cluster_size)
+    if d.method == "empirical":  # exceeded by max(1, round(E)) runs, its rate the windows above it
+        j = max(1, round(expected / d.cluster_size))
+        assert eps == np.sort(run_peaks)[::-1][j]
+        assert d.false_alarms_per_hour == pytest.approx(d.observed_false_alarms * 3600 / (R * k * w))
     # runs of one Gumbel keep their Gumbel fit
     clean = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=R * k, random_state=rng)
     kept = calibrate(np.column_stack([clean] * 4), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
@@ -182,6 +188,32 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
     c = kept.detectors["sigma"].cluster_size
     assert kept.detectors["sigma"].thresholds[0] == pytest.approx(
         fit_threshold(clean.reshape(R, k).max(axis=1), k * w, 1.0 / c).threshold, rel=1e-12)
+
+
+def test_the_empirical_level_when_both_tails_are_refuted():
+    """Run peaks no Gumbel or GEV fits (a few runs far above a tight bulk): the level is the run peak
+    exceeded by max(1, round(E)) runs, its interval from the runs' bootstrap, its rate the windows above."""
+    from elasticjoint.campaigns.calibration import _checked_tail
+
+    Z = np.r_[np.linspace(1.0, 1.01, 290), [5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0]]
+    fit = fit_threshold(Z, 10.0, 1.0)
+    checked, method = _checked_tail(fit, Z, 10.0, 1.0, seed=0, max_extrapolation=1000.0)
+    assert method == "empirical" and checked.distribution == "empirical"
+    assert checked.threshold == 13.0  # E = 300 * 10 / 3600 = 0.83 -> exceeded by 1 run
+    assert checked.ci_low <= checked.threshold <= checked.ci_high
+
+
+def test_cluster_size_counts_windows_per_run_above_the_level():
+    z = [np.array([0.0, 3.0, 3.5, 0.1]), np.array([2.9, 0.0, 0.0, 0.0]), np.array([4.0, 4.0, 4.0, 1.0]),
+         np.array([0.5, 0.5, 0.5, 0.5])]
+    assert cluster_size(z, level=3.0) == pytest.approx((2 + 3) / 2)
+    assert cluster_size(z, level=0.4) == pytest.approx((2 + 1 + 4 + 4) / 4)
+    assert cluster_size(z, top=0.0) == cluster_size(z, level=0.5)  # at least 5 runs: all 4, level = the lowest peak
+    assert cluster_size([np.array([1.0, 1.0])], level=0.5) == 2.0
+    with pytest.raises(ParameterError, match="no run reaches it"):
+        cluster_size(z, level=10.0)
+    with pytest.raises(ParameterError, match="no runs"):
+        cluster_size([])
 
 
 def test_runs_that_repeat_one_run_are_fitted_by_its_windows():
@@ -200,6 +232,15 @@ def test_runs_that_repeat_one_run_are_fitted_by_its_windows():
     assert d.thresholds[0] == pytest.approx(alone.threshold, rel=1e-9) and d.thresholds[0] > one.max()
     assert d.scale.window == w and d.cluster_size == 1.0 and d.false_alarms_per_hour == pytest.approx(1.0)
     assert cal.detectors["r"].scale.window == k * w  # the noisy one keeps the runs as blocks
+    assert d.method == "repeated" and cal.detectors["r"].method == "gumbel"
+    # batches of another size leave differences of 1e-14: still one run repeated
+    nudged = peaks.copy()
+    nudged[:k, 2] *= 1.0 + 4e-14
+    again = calibrate(nudged, ["r_total", "any(sigma,r_total)"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w,
+                      robot="x", case="y")
+    assert again.detectors["r_total"].thresholds[0] == pytest.approx(d.thresholds[0], rel=1e-12)
+    assert again.detectors["r_total"].method == "repeated"
+    assert again.detectors["any(sigma,r_total)"].method != "repeated"  # sigma differs from run to run
     short = peaks.reshape(R, k, 4)[:, :12].reshape(-1, 4)  # runs of 3 s: 12 windows, too few for a tail
     with pytest.raises(CalibrationError, match="every run gives the same peaks of r_total_1.*only 12"):
         calibrate(short, ["r_total"], counts=[12] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
@@ -221,7 +262,7 @@ def test_calibration_file_round_trip_and_files_that_are_not_one(tmp_path):
     old = json.loads(path.read_text())
     del old["runs"]  # a file without the runs its thresholds came from
     path.write_text(json.dumps(old))
-    with pytest.raises(ParameterError, match="is not a campaign's calibration.json \\(no key 'runs'\\)"):
+    with pytest.raises(ParameterError, match="is not a campaign's calibration.json \\(no key 'runs'; .*calibrate again"):
         load_calibration(path)
     path.write_text("{not json")
     with pytest.raises(ParameterError, match="calibration.json"):
@@ -236,8 +277,16 @@ def test_calibration_refuses_what_the_data_cannot_support():
         calibrate(peaks, ["sigma"], counts=[1] * 30, n=1, rate_per_hour=1e-3, window=0.25, robot="x", case="y")
     with pytest.raises(CalibrationError, match="only 5 collision-free runs"):
         calibrate(peaks[:10], ["sigma"], counts=[2] * 5, n=1, rate_per_hour=10.0, window=0.25, robot="x", case="y")
-    with pytest.raises(ParameterError, match="counts.*must be equal"):
+    with pytest.raises(ParameterError, match=r"counts\[1\]=20: must be equal to counts\[0\] = 10"):
         calibrate(peaks, ["sigma"], counts=[10, 20], n=1, rate_per_hour=1.0, window=0.25, robot="x", case="y")
+    with pytest.raises(ParameterError, match=r"counts\[1\]=0: must be a number of windows >= 1"):
+        calibrate(peaks, ["sigma"], counts=np.array([30, 0], dtype=np.uint8), n=1, rate_per_hour=1.0, window=0.25,
+                  robot="x", case="y")
+    nan = peaks.copy()
+    nan[7, 2] = np.nan
+    with pytest.raises(ParameterError, match=r"peaks\[7, r_total_1\]=nan: must be finite"):
+        calibrate(nan, ["sigma"], counts=np.full(3, 10, dtype=np.int32), n=1, rate_per_hour=1.0, window=0.25,
+                  robot="x", case="y")
     with pytest.raises(ParameterError, match="must add up to the 30 windows"):
         calibrate(peaks, ["sigma"], counts=[10, 10], n=1, rate_per_hour=1.0, window=0.25, robot="x", case="y")
 
@@ -372,13 +421,17 @@ def test_cli_held_out_check_prints_false_alarms_and_no_empty_rates(local_campaig
     assert lines[-1].startswith("simulated 10 s")
 
 
-def test_runs_that_cannot_be_calibrated_leave_no_campaign(tmp_path):
+def test_runs_that_cannot_be_calibrated_are_refused_before_any_run(tmp_path):
     """The report's path in every run, runs of 3 s: the total momentum residual (no torque sensor in it)
-    repeats one run's 12 windows, too few for a tail; the new directory is removed again."""
+    would repeat one run's 12 windows, too few for a tail: refused before anything is simulated or made."""
     cfg = CampaignConfig(seed=4, **{**SMALL, "duration": 3.0})
-    with pytest.raises(CalibrationError, match="every run gives the same peaks of r_total_1"):
+    with pytest.raises(CalibrationError, match="the runs follow one path.*only 12 collision-free windows"):
         run_campaign(cfg, tmp_path / "c", scheduler="sync", progress=False)
     assert not (tmp_path / "c").exists()
+    # random motions never repeat: runs of 3 s are enough there
+    from elasticjoint.campaigns.runner import preflight
+
+    assert preflight(CampaignConfig(seed=4, motion="random", **{**SMALL, "duration": 3.0}), None) is None
 
 
 def test_cli_bad_input_leaves_nothing(tmp_path, capsys):
@@ -390,7 +443,7 @@ def test_cli_bad_input_leaves_nothing(tmp_path, capsys):
     assert "0.001" in capsys.readouterr().err
     assert main(["campaign", "--runs", "2", "--duration", "3", "--out", str(d), "--quiet"]) == 2
     assert "only 2 collision-free runs" in capsys.readouterr().err
-    assert main(["campaign", "--runs", "20", "--duration", "3", "--out", str(d), "--quiet",
+    assert main(["campaign", "--runs", "20", "--duration", "5", "--out", str(d), "--quiet",
                  "--scheduler", "tcp://127.0.0.1:9"]) == 2
     assert "tcp://127.0.0.1:9" in capsys.readouterr().err
     assert not d.exists()

@@ -19,7 +19,7 @@ cluster -> calibrated thresholds -> evaluation -> figures and report:
 
 from __future__ import annotations
 
-from .calibration import Calibration, DetectorCalibration, calibrate, load_calibration
+from .calibration import Calibration, DetectorCalibration, calibrate, cluster_size, load_calibration
 from .detectors import LEAVES, Detector, component_matrix, component_names, parse_detector
 from .evaluation import COLUMNS, roc, summarize
 from .generator import (
@@ -52,6 +52,7 @@ __all__ = [
     "Calibration",
     "DetectorCalibration",
     "calibrate",
+    "cluster_size",
     "load_calibration",
     "COLUMNS",
     "summarize",

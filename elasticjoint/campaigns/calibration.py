@@ -2,7 +2,7 @@
 
 The collision-free runs of a campaign are cut into windows of ``w`` seconds
 (:func:`~elasticjoint.thresholds.window_maxima`, the same grid in every run),
-and the peak of each component (``|sigma|``, ``|r_j|``, ``|r_total,j|``) in
+and the peak of each component (``|sigma|``, ``|r_j|``, ``|r_total,j|``, ``|r_j| / L_j``) in
 each window is kept with the run it came from. The runs, not the windows,
 are the independent samples: the windows of one run share its motion, and
 the residuals' noise scales with the motion (the torque sensors' noise is a
@@ -19,27 +19,32 @@ component above its threshold":
 2. the detector's statistic per window is ``z = max_c peak_c / u_c`` (the
    window peak of ``max_c |x_c| / u_c``, as the max of maxima), and its run
    peak ``Z``; a run that alarms does so in ``k`` windows on average (the
-   cluster size, measured on the runs whose peaks are among the highest
-   :data:`CLUSTER_TOP` of the runs, and at least 1), so ``Z``'s tail is fitted
-   and its level ``lambda`` taken where ``X T / (3600 k)`` of the runs exceed
-   it: ``X`` alarm windows per hour;
+   cluster size, at least 1: counted on the runs whose peaks are among the
+   highest :data:`CLUSTER_TOP` of the runs, then again at the level found if
+   that is lower), so ``Z``'s tail is fitted and its level ``lambda`` taken
+   where ``X T / (3600 k)`` of the runs exceed it: ``X`` alarm windows per
+   hour. Counted below ``lambda`` (clusters shrink as the level rises), ``k``
+   errs large, and the rate low;
 3. the thresholds are ``eps_c = lambda u_c``: the detector as a whole fires
-   ``X`` times per hour, not ``X`` per component;
-4. the fit is checked against its own data: about ``R X T / (3600 k)`` of the
-   ``R`` runs should exceed ``lambda``; when far more do (Poisson tail
+   ``X`` times per hour, not ``X`` per component (the balance of step 1 is
+   one of alarming runs: components whose alarms cluster differently share
+   the alarm windows less evenly);
+4. the fit is checked against its own data: about ``E = R X T / (3600 k)``
+   of the ``R`` runs should exceed ``lambda``; when far more do (Poisson tail
    probability below :data:`TAIL_CHECK_LEVEL`), the GEV is fitted instead,
-   and if the runs refute it too, ``lambda`` is raised to the smallest level
-   they do not refute.
+   and if the runs refute it too, ``lambda`` is the runs' own order statistic
+   (exceeded by ``max(1, round(E))`` runs), its rate the windows above it.
 
-A statistic whose run peaks are all equal (a residual the noise does not
-reach, on a path every run repeats) has nothing to fit across runs: the runs
-repeat one run, and that run's windows are the blocks instead.
+Runs whose peaks of a statistic agree to :data:`REPEAT_RTOL` (a residual the
+noise does not reach, on a path every run repeats) give nothing to fit
+across runs: they repeat one run, whose windows are the blocks instead (and
+must be enough: :func:`check_runs`). :data:`METHODS` names each detector's way.
 
 The confidence interval is that of ``lambda`` (seeded parametric bootstrap of
-the run peaks) applied to every ``u_c``; it leaves out the uncertainty of the
-balance between the components, which moves where the alarms fall more than
-how many there are. A 1/h threshold from runs of 10 s is the run peaks'
-quantile at 1/360: a few hundred runs put it within its interval, a few dozen
+the run peaks, or of the runs for the order statistic) applied to every
+``u_c``; it leaves out the uncertainty of the balance between the components
+and of ``k``. A 1/h threshold from runs of 10 s is the run peaks' quantile at
+``1 / (360 k)``: a few hundred runs put it within its interval, a few dozen
 do not hold the motions whose torques are largest (``CAMPAIGNS.md`` gives
 the held-out counts).
 """
@@ -56,10 +61,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import CalibrationError, ParameterError
-from ..thresholds import ThresholdFit, fit_threshold
+from ..thresholds import ThresholdFit, check_calibration_data, fit_threshold
 from .detectors import Detector, component_names, parse_detector
 
-__all__ = ["DetectorCalibration", "Calibration", "calibrate", "cluster_size", "load_calibration"]
+__all__ = ["DetectorCalibration", "Calibration", "METHODS", "calibrate", "check_runs", "cluster_size", "load_calibration"]
 
 
 @dataclass(frozen=True)
@@ -72,7 +77,8 @@ class DetectorCalibration:
         ci_low, ci_high: their confidence bounds.
         false_alarms_per_hour: the rate the fitted tail gives at the thresholds.
         observed_false_alarms: windows of the calibration data above the thresholds.
-        cluster_size: windows above the level per run above it, where the highest runs peak (``k``).
+        cluster_size: windows above the level per run above it (``k``).
+        method: how the level was found, a key of :data:`METHODS`.
         scale: the fit of ``lambda`` to the run peaks (None when loaded from a file).
     """
 
@@ -83,6 +89,7 @@ class DetectorCalibration:
     false_alarms_per_hour: float
     observed_false_alarms: int
     cluster_size: float = 1.0
+    method: str = "gumbel"
     scale: ThresholdFit | None = None
 
     def array(self) -> np.ndarray:
@@ -144,6 +151,7 @@ class Calibration:
                 "components": [component_names(self.n)[c] for c in det.components(self.n)],
                 "observed_false_alarms": d.observed_false_alarms,
                 "cluster_size": d.cluster_size,
+                "method": d.method,
             }
             if d.scale is not None:
                 entry["fit"] = {k: v for k, v in d.scale.to_dict().items() if k != "rate_per_hour"}
@@ -194,32 +202,33 @@ def load_calibration(path: str | Path) -> Calibration:
             lo, hi = (_flat(x) for x in e["ci"])
             dets[det.name] = DetectorCalibration(det.name, tuple(eps), tuple(lo), tuple(hi),
                                                  float(e["false_alarms_per_hour"]), int(e.get("observed_false_alarms", 0)),
-                                                 float(e.get("cluster_size", 1.0)))
+                                                 float(e["cluster_size"]), str(e["method"]))
         return Calibration(str(d["robot"]), str(d["case"]), n, float(d["target_false_alarms_per_hour"]),
                            float(d["window"]), int(d["windows"]), float(d["quiet_hours"]), int(d["runs"]),
                            float(d["block"]), dets, str(p))
     except FileNotFoundError as exc:
         raise ParameterError("calibration", str(p), "no such file") from exc
     except KeyError as exc:
-        raise ParameterError("calibration", str(p), f"is not a campaign's calibration.json (no key {exc})") from exc
+        raise ParameterError("calibration", str(p), f"is not a campaign's calibration.json (no key {exc}; one "
+                             "written by an earlier version: calibrate again, in a new directory)") from exc
     except (OSError, ValueError, TypeError) as exc:
         raise ParameterError("calibration", str(p), f"is not a campaign's calibration.json ({exc})") from exc
 
 
-def _rate(fit: ThresholdFit, level: float, cluster: float = 1.0) -> float:
-    """Alarm windows per hour the fitted tail of run peaks gives at ``level``, ``cluster`` windows per alarming run."""
-    from scipy import stats
-
-    if not fit.params:
-        return 0.0 if level >= fit.threshold else 3600.0 * cluster / fit.window
-    dist = stats.gumbel_r if fit.distribution == "gumbel" else stats.genextreme
-    return float(dist.sf(level, *fit.params)) * 3600.0 * cluster / fit.window
-
-
 #: A fitted tail is refused when its own data exceed its threshold this improbably often (Poisson tail).
 TAIL_CHECK_LEVEL = 0.01
-#: The cluster size is measured on the runs whose peaks are this fraction of the highest (at least 5 runs).
+#: The cluster size is first measured on the runs whose peaks are this fraction of the highest (at least 5 runs).
 CLUSTER_TOP = 0.05
+#: Runs whose peaks agree to this relative spread repeat one run (a residual the noise does not reach, on a
+#: path every run follows; batches of different sizes leave differences of 1e-14).
+REPEAT_RTOL = 1e-6
+#: How a detector's level was found (``DetectorCalibration.method``).
+METHODS = {
+    "gumbel": "Gumbel tail of the runs' peaks",
+    "gev": "GEV tail of the runs' peaks (the Gumbel's refuted by the runs)",
+    "empirical": "the runs' own order statistic (both tails refuted by the runs)",
+    "repeated": "Gumbel tail of one run's windows (every run repeats it)",
+}
 
 
 def _consistent(z: np.ndarray, level: float, expected: float) -> bool:
@@ -231,81 +240,125 @@ def _consistent(z: np.ndarray, level: float, expected: float) -> bool:
     return observed == 0 or float(stats.poisson.sf(observed - 1, expected)) >= TAIL_CHECK_LEVEL
 
 
-def _checked_tail(fit: ThresholdFit, z: np.ndarray, block: float, rate: float, seed: int) -> ThresholdFit:
-    """``fit``, or a heavier tail when the calibration blocks themselves refute it.
+def _rate(fit: ThresholdFit, level: float, cluster: float) -> float:
+    """Alarm windows per hour the fitted tail of block peaks gives at ``level``, ``cluster`` windows per alarming block."""
+    from scipy import stats
 
-    At ``rate`` per hour about ``B rate T / 3600`` of the ``B`` blocks of ``T``
+    if not fit.params:
+        return 0.0 if level >= fit.threshold else 3600.0 * cluster / fit.window
+    dist = stats.gumbel_r if fit.distribution == "gumbel" else stats.genextreme
+    return float(dist.sf(level, *fit.params)) * 3600.0 * cluster / fit.window
+
+
+def _checked_tail(fit: ThresholdFit, Z: np.ndarray, block: float, rate: float, seed: int,
+                  max_extrapolation: float) -> tuple[ThresholdFit, str]:
+    """``fit``, or another level when the runs themselves refute it; with its method (:data:`METHODS`).
+
+    At ``rate`` per hour about ``E = R rate T / 3600`` of the ``R`` runs of ``T``
     seconds should exceed the threshold. When far more do, the GEV is fitted
-    instead; if its threshold is refuted too, the threshold is raised to the
-    smallest level the blocks do not refute (the fit's parameters are kept for
-    the rate it reports).
+    instead; if the runs refute it too, the level is the runs' own: the one
+    exceeded by ``j = max(1, round(E))`` of them (an order statistic, its
+    interval from a seeded bootstrap of the runs).
     """
-    expected = z.size * rate * block / 3600.0
-    if _consistent(z, fit.threshold, expected):
-        return fit
+    expected = Z.size * rate * block / 3600.0
+    if _consistent(Z, fit.threshold, expected):
+        return fit, fit.distribution
     if fit.distribution == "gumbel":
-        gev = fit_threshold(z, block, rate, distribution="gev", seed=seed, block="run")
-        if _consistent(z, gev.threshold, expected):
-            return gev
-        fit = gev
-    ordered = np.sort(z)[::-1]
-    for level in ordered:
-        if _consistent(z, float(level), expected):
-            break
-    else:  # pragma: no cover - the largest block is always consistent
-        level = float(ordered[0])
-    scale = float(level) / fit.threshold
-    return dataclasses.replace(
-        fit, threshold=float(level), ci_low=fit.ci_low * scale, ci_high=fit.ci_high * scale
-    )
+        gev = fit_threshold(Z, block, rate, distribution="gev", seed=seed, block="run",
+                            max_extrapolation=max_extrapolation)
+        if _consistent(Z, gev.threshold, expected):
+            return gev, "gev"
+    j = min(max(1, int(round(expected))), Z.size - 1)
+    level = float(np.sort(Z)[::-1][j])  # exceeded by j runs (ties aside)
+    rng = np.random.default_rng(seed)
+    boot = np.sort(rng.choice(Z, size=(200, Z.size), replace=True), axis=1)[:, ::-1][:, j]
+    lo, hi = np.quantile(boot, [(1.0 - fit.confidence) / 2.0, (1.0 + fit.confidence) / 2.0])
+    return dataclasses.replace(fit, threshold=level, ci_low=float(lo), ci_high=float(hi), distribution="empirical",
+                               params=()), "empirical"
 
 
-def cluster_size(z: Sequence[np.ndarray], top: float = CLUSTER_TOP) -> float:
-    """Windows above the level per run above it, at the level the highest ``top`` of the runs reach.
+def cluster_size(z: Sequence[np.ndarray], level: float | None = None, top: float = CLUSTER_TOP) -> float:
+    """Windows above ``level`` per run above it: how many windows an alarming run holds, ``k >= 1``.
 
     Args:
         z: one array of window statistics per run.
-        top: the fraction of the runs (at least 5, at most all) whose peaks set the level.
+        level: where to count; default: the level the highest ``top`` of the runs reach (at least 5 runs,
+            at most all).
+        top: see ``level``.
 
-    Returns:
-        ``k >= 1``: how many windows an alarming run holds on average. Measured
-        below the threshold it is an upper estimate (clusters shrink as the
-        level rises), so ``X / k`` alarming runs per hour do not undercount.
+    Raises:
+        ParameterError: no runs, or no run above ``level``.
     """
     peaks = np.array([float(np.max(x)) for x in z])
-    m = min(peaks.size, max(5, int(np.ceil(top * peaks.size))))
-    level = np.sort(peaks)[-m]
+    if peaks.size == 0:
+        raise ParameterError("z", "no runs", "the cluster size needs the window statistics of at least one run")
+    if level is None:
+        m = min(peaks.size, max(5, int(np.ceil(top * peaks.size))))
+        level = float(np.sort(peaks)[-m])
     counts = [int(np.count_nonzero(x >= level)) for x, pk in zip(z, peaks, strict=True) if pk >= level]
+    if not counts:
+        raise ParameterError("level", level, f"no run reaches it (the highest peaks at {peaks.max():g})")
     return max(1.0, float(np.mean(counts)))
 
 
 def _runs(peaks: np.ndarray, counts: Any) -> np.ndarray:
     """The windows' peaks as (runs, windows per run, components); ParameterError for counts that do not fit."""
     c = np.asarray(counts)
-    if c.ndim != 1 or c.size == 0 or not np.issubdtype(c.dtype, np.integer) or np.any(c <= 0):
-        raise ParameterError("counts", counts, "must be the windows of each run: positive integers, one per run")
+    if c.ndim != 1 or not np.issubdtype(c.dtype, np.integer):
+        raise ParameterError("counts", counts, "must be the windows of each run: whole numbers, one per run")
+    if c.size == 0:
+        raise ParameterError("counts", "no runs", "the thresholds need the windows of at least one run")
+    bad = np.flatnonzero(c <= 0)
+    if bad.size:
+        raise ParameterError(f"counts[{int(bad[0])}]", int(c[bad[0]]), "must be a number of windows >= 1")
     if int(c.sum()) != peaks.shape[0]:
         raise ParameterError("counts", f"sum {int(c.sum())}", f"must add up to the {peaks.shape[0]} windows of peaks")
-    if np.any(c != c[0]):
-        raise ParameterError("counts", sorted(set(c.tolist())),
-                             "must be equal: the runs' peaks are the blocks of one fit, each of one run's quiet time")
+    other = np.flatnonzero(c != c[0])
+    if other.size:
+        raise ParameterError(f"counts[{int(other[0])}]", int(c[other[0]]),
+                             f"must be equal to counts[0] = {int(c[0])}: the runs' peaks are the blocks of one fit, "
+                             "each of one run's quiet time")
     return peaks.reshape(c.size, int(c[0]), peaks.shape[1])
 
 
-def _level(windows: np.ndarray, window: float, rate: float, kw: dict[str, Any], name: str) -> ThresholdFit:
-    """The fit of one statistic's (runs, windows) peaks for ``rate``: its run peaks', or, when every run
-    gives the same peaks (a deterministic residual, the same path in every run: the runs repeat one run),
-    that run's windows', the only variation there is."""
-    run_peaks = windows.max(axis=1)
-    if np.ptp(run_peaks) > 0.0:
-        return fit_threshold(run_peaks, windows.shape[1] * window, rate, **kw)
+def _repeats(run_peaks: np.ndarray) -> bool:
+    """The runs' peaks are one number (to :data:`REPEAT_RTOL`): the runs repeat one run."""
+    return float(np.ptp(run_peaks)) <= REPEAT_RTOL * float(np.max(np.abs(run_peaks)))
+
+
+def _repeated(windows: np.ndarray, window: float, rate: float, kw: dict[str, Any], name: str) -> ThresholdFit:
+    """The fit of the windows of runs that repeat one run (their largest value per window: one run)."""
     try:
-        return fit_threshold(windows[0], window, rate, **{**kw, "block": "window"})
+        return fit_threshold(windows.max(axis=0), window, rate, **{**kw, "block": "window"})
     except CalibrationError as exc:
         raise CalibrationError(
             f"every run gives the same peaks of {name} (a residual the noise does not reach, on a path every run "
             f"repeats), so one run's windows are all the data: {exc}; longer runs give more", exc.value,
         ) from exc
+
+
+def _level(windows: np.ndarray, window: float, rate: float, kw: dict[str, Any], name: str) -> ThresholdFit:
+    """One statistic's level for ``rate`` from its (runs, windows) peaks: the fit of the runs' peaks, or
+    of one run's windows when the runs repeat one run (the only variation there is)."""
+    run_peaks = windows.max(axis=1)
+    if _repeats(run_peaks):
+        return _repeated(windows, window, rate, kw, name)
+    return fit_threshold(run_peaks, windows.shape[1] * window, rate, **kw)
+
+
+def check_runs(runs: int, windows_per_run: int, window: float, rate_per_hour: float, *, repeatable: bool) -> None:
+    """Before any run: CalibrationError unless ``runs`` runs of ``windows_per_run`` windows can give
+    thresholds for ``rate_per_hour`` (the rules of :func:`~elasticjoint.thresholds.check_calibration_data`,
+    the runs as blocks; with ``repeatable``, runs that may repeat one path, one run's windows too)."""
+    check_calibration_data(runs, windows_per_run * window, rate_per_hour, block="run")
+    if repeatable:
+        try:
+            check_calibration_data(windows_per_run, window, rate_per_hour)
+        except CalibrationError as exc:
+            raise CalibrationError(
+                f"the runs follow one path, so a residual the noise does not reach repeats one run, whose "
+                f"windows are then all its data: {exc}; longer runs give more", exc.value,
+            ) from exc
 
 
 def calibrate(
@@ -320,6 +373,7 @@ def calibrate(
     case: str,
     distribution: str = "gumbel",
     seed: int = 0,
+    max_extrapolation: float = 1000.0,
 ) -> Calibration:
     """The thresholds of every detector (see the module docstring).
 
@@ -333,20 +387,24 @@ def calibrate(
         window: the windows' length [s].
         robot, case: recorded with the thresholds.
         distribution: ``"gumbel"`` or ``"gev"``.
-        seed: of the bootstrap.
+        seed: of the bootstraps.
+        max_extrapolation: the return period ``3600 / X`` may be at most this many times the data's duration.
 
     Raises:
         CalibrationError: the runs cannot support the rate (too few runs, too much extrapolation).
-        ParameterError: peaks or counts of the wrong shape.
+        ParameterError: peaks or counts of the wrong shape, peaks that are not finite.
     """
     peaks = np.asarray(peaks, dtype=float)
     names = component_names(n)
     if peaks.ndim != 2 or peaks.shape[1] != len(names):
         raise ParameterError("peaks", peaks.shape, f"must be (windows, {len(names)}): the columns {', '.join(names)}")
+    if not np.all(np.isfinite(peaks)):
+        row, col = np.argwhere(~np.isfinite(peaks))[0]
+        raise ParameterError(f"peaks[{row}, {names[col]}]", float(peaks[row, col]), "must be finite")
     per_run = _runs(peaks, counts)
     R, k = per_run.shape[:2]
     block = k * float(window)
-    kw = {"distribution": distribution, "seed": seed, "block": "run"}
+    kw = {"distribution": distribution, "seed": seed, "block": "run", "max_extrapolation": max_extrapolation}
     levels = np.array([_level(per_run[:, :, c], float(window), rate_per_hour, kw, names[c]).threshold
                        for c in range(peaks.shape[1])])
     levels = np.where(levels > 0.0, levels, np.finfo(float).tiny)
@@ -357,19 +415,33 @@ def calibrate(
         u = levels[comps]
         z = (per_run[:, :, comps] / u).max(axis=2)  # (R, k) window statistics
         Z = z.max(axis=1)
-        if np.ptp(Z) > 0.0:
-            cluster = cluster_size(list(z))
-            run_rate = rate_per_hour / cluster
-            fit = fit_threshold(Z, block, run_rate, **kw)
-            fit = _checked_tail(fit, Z, block, run_rate, seed)
-        else:  # every run the same (a residual noise does not reach): one run's windows are the blocks
-            cluster = 1.0
-            fit = _level(z, float(window), rate_per_hour, kw, det.name)
+        if _repeats(Z):
+            cluster, method = 1.0, "repeated"
+            fit = _repeated(z, float(window), rate_per_hour, kw, det.name)
+            rate = _rate(fit, fit.threshold, 1.0)
+        else:
+            # X alarm windows per hour = X / k alarming runs; k measured at the top runs, then where the
+            # level falls if that is lower (more runs above it: k where the alarms are)
+            top = sorted(Z)[-min(R, max(5, int(np.ceil(CLUSTER_TOP * R))))]
+            cluster = cluster_size(list(z), level=top)
+            fit = None
+            for _ in range(2):
+                # the extrapolation rule is the target's (X per hour), not the runs' X / k
+                fit = fit_threshold(Z, block, rate_per_hour / cluster,
+                                    **{**kw, "max_extrapolation": max_extrapolation * cluster})
+                if fit.threshold >= top:
+                    break
+                cluster = cluster_size(list(z), level=fit.threshold)
+            fit, method = _checked_tail(fit, Z, block, rate_per_hour / cluster, seed, max_extrapolation * cluster)
+            if method == "empirical":
+                rate = float(np.count_nonzero(z > fit.threshold)) * 3600.0 / (R * block)
+            else:
+                rate = _rate(fit, fit.threshold, cluster)
         eps = fit.threshold * u
         observed = int(np.count_nonzero(z > fit.threshold))
         out[det.name] = DetectorCalibration(
             det.name, tuple(float(x) for x in eps), tuple(float(x) for x in fit.ci_low * u),
-            tuple(float(x) for x in fit.ci_high * u), _rate(fit, fit.threshold, cluster), observed, cluster, fit,
+            tuple(float(x) for x in fit.ci_high * u), rate, observed, cluster, method, fit,
         )
     W = peaks.shape[0]
     return Calibration(robot, case, n, float(rate_per_hour), float(window), W, W * window / 3600.0, R, block, out)

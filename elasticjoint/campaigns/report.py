@@ -135,11 +135,15 @@ SUMMARY_COLUMNS = [
 
 def calibration_table(cal: Any) -> str:
     d = cal.to_dict()
-    lines = ["| detector | thresholds | 90 % interval | fitted false alarms / h | windows above in calibration data |",
-             "|---|---|---|---|---|"]
+    from .calibration import METHODS
+
+    lines = ["| detector | thresholds | 90 % interval | level from | windows per alarming run | "
+             "fitted false alarms / h | windows above in calibration data |",
+             "|---|---|---|---|---|---|---|"]
     for name, e in d["detectors"].items():
         lines.append(f"| {name} | {_threshold_text(e['threshold'])} | {_threshold_text(e['ci'][0])} .. "
-                     f"{_threshold_text(e['ci'][1])} | {_fmt(e['false_alarms_per_hour'])} | {e['observed_false_alarms']} |")
+                     f"{_threshold_text(e['ci'][1])} | {METHODS.get(e['method'], e['method'])} | "
+                     f"{e['cluster_size']:.2g} | {_fmt(e['false_alarms_per_hour'])} | {e['observed_false_alarms']} |")
     return "\n".join(lines)
 
 
@@ -167,9 +171,8 @@ def report_markdown(result: CampaignResult, heading: str = "#", figures: str = "
         f"{h}# Thresholds for {cal.target_false_alarms_per_hour:g} false alarm(s) per hour"
         + (f" (from {cal.source})" if cal.source and not cal.source.endswith("thresholds.json") else ""),
         "",
-        f"From {cal.runs} collision-free runs ({cal.quiet_hours:.3g} h in {cal.windows} windows): Gumbel tails of the "
-        f"runs' peaks (blocks of {cal.block:g} s), for alarm windows per hour (cluster sizes: "
-        + ", ".join(f"{k} {d.cluster_size:.2g}" for k, d in cal.detectors.items()) + ").",
+        f"From {cal.runs} collision-free runs of {cal.block:g} s ({cal.quiet_hours:.3g} h in {cal.windows} windows); "
+        "each detector's level counts the windows an alarming run holds.",
         "",
         calibration_table(cal),
         "",

@@ -43,8 +43,8 @@ import pandas as pd
 from ..errors import CalibrationError, ParameterError
 from ..experiments import prepare_run
 from ..simulation import simulate_runs
-from ..thresholds import check_calibration_data, window_maxima
-from .calibration import Calibration, calibrate, load_calibration
+from ..thresholds import window_maxima
+from .calibration import Calibration, calibrate, check_runs, load_calibration
 from .detectors import component_matrix, parse_detector
 from .evaluation import COLUMNS, contact_run_rows, free_run_rows
 from .generator import CampaignConfig, base_scenario, campaign_robot, draw_run, run_scenario_of, torque_level
@@ -251,8 +251,8 @@ def preflight(config: CampaignConfig, calibration_file: str | Path | None) -> Ca
         cal.check_for(config.robot, config.case, config.detectors)
         return cal
     # the collision-free runs (the twins or the runs) are the fit's blocks; they must support the rate
-    block = int(np.floor(config.duration / config.window + 1e-9)) * config.window
-    check_calibration_data(config.runs, block, config.target_false_alarms_per_hour, block="run")
+    check_runs(config.runs, int(np.floor(config.duration / config.window + 1e-9)), config.window,
+               config.target_false_alarms_per_hour, repeatable=config.motion_kind == "report")
     return None
 
 
