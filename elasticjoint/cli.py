@@ -97,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--workers", type=int, default=None, metavar="W",
                       help="processes of the local cluster (default: one per core)")
     cmp_.add_argument("--detector", action="append", metavar="NAME",
-                      help="detector (repeatable): sigma, r, r_total, any(sigma,r), ... (default: those four)")
+                      help="detector (repeatable): sigma, r, r_total, r_scaled (r against thresholds that follow the measured torque), any(sigma,r), ... (default: those five)")
     cmp_.add_argument("--chunk", type=int, default=50, metavar="C", help="runs per chunk (default 50)")
     cmp_.add_argument("--contacts-per-run", type=int, default=1, metavar="K", help="contacts per run (default 1)")
     cmp_.add_argument("--magnitude", type=float, nargs=2, default=(5.0, 40.0), metavar=("LOW", "HIGH"),

@@ -71,6 +71,32 @@ def _commands(c: DocCampaign, quick: bool, work: Path) -> list[str]:
     ]
 
 
+def _scaled_note(result: CampaignResult) -> str:
+    """``r_scaled``'s thresholds against the noise the torque sensors predict for ``|r_j| / L_j``."""
+    import math
+
+    import numpy as np
+
+    from .generator import base_scenario
+
+    d = result.calibration.detectors.get("r_scaled")
+    s = base_scenario(result.config)
+    gamma = getattr(s.sensors, "torque", 0.0)
+    if d is None or not gamma:
+        return ""
+    gain = np.broadcast_to(np.asarray(s.monitor.momentum.gain, dtype=float), (result.calibration.n,))
+    a = np.exp(-gain * s.control_period)
+    std = gamma * np.sqrt((1.0 - a) / 2.0)
+    ratio = np.asarray(d.thresholds) / std
+    return (
+        f"`r_scaled` against the noise model: torque sensors reading {gamma:g} of the torque give `r_j / L_j` a "
+        f"standard deviation of {gamma:g} sqrt((1 - a) / 2) = {math.fsum(std) / std.size:.3g} (K_I = "
+        f"{', '.join(f'{g:g}' for g in sorted(set(gain.tolist())))} 1/s, T = {1e3 * s.control_period:g} ms); its "
+        f"thresholds are {', '.join(f'{x:.2g}' for x in ratio)} of them, joint by joint (a joint whose torque stays "
+        "below its floor has a lower one)."
+    )
+
+
 def write_campaign_docs(output: str | Path = "docs/CAMPAIGNS.md", work: str | Path = "out/campaigns", *,
                         quick: bool = False, workers: int | None = None) -> Path:
     """Run the documented campaigns and write the document and its figures (``docs/campaigns/``)."""
@@ -90,6 +116,8 @@ def write_campaign_docs(output: str | Path = "docs/CAMPAIGNS.md", work: str | Pa
         body = body.replace(f"### Campaign: {c.robot}, case torque-noise", f"## {c.title}", 1)
         sections += [
             body,
+            _scaled_note(r1),
+            "",
             f"### Held out: {r2.config.runs} collision-free runs of {r2.config.duration:g} s, seed {r2.config.seed}",
             "",
             f"The thresholds above, on {r2.config.runs * r2.config.duration / 3600:.3g} h of new collision-free runs "
@@ -127,6 +155,11 @@ def write_campaign_docs(output: str | Path = "docs/CAMPAIGNS.md", work: str | Pa
         "detector as a whole does. A false "
         "alarm is a 250 ms window outside the contacts (and 1 s after each: the residuals' decay and the arm's "
         "recovery) in which the detector fires; a contact is detected by an alarm during it or up to 200 ms after. "
+        "`r_scaled` is the link momentum residual against thresholds that follow the measured joint torque, "
+        "`|r_j| > eps_j L_j` with `L_j` the torque's RMS over the residual's memory and at least 1 % of the "
+        "joint's effort limit (`elasticjoint.monitors.TorqueLevel`): the torque sensors' noise is a fraction of "
+        "what they read, so r's noise is too (its standard deviation is that fraction times `L_j sqrt((1 - a) / 2)`, "
+        "`a = exp(-K_I T)`, `T` the sample period; each section compares the thresholds with it). "
         "`any(sigma,r)` fires when the energy residual or the link momentum residual does, at thresholds "
         "calibrated for the combination. The ROC scales every threshold of a detector together.",
         "",
