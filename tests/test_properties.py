@@ -427,3 +427,30 @@ def test_a_sidecar_is_refused_naming_the_key_or_loaded_as_written(defaults, join
         got = sidecar.joints[j]
         for key in PARAMETER_NAMES:
             assert getattr(got, key) == float(want[key]), (j, key)
+
+
+# ------------------------------------------------------------------ campaign calibration
+@settings(FAST, max_examples=6)
+@given(seed=st.integers(0, 2**32 - 1), scale=st.floats(1e-3, 1e3), spread=st.floats(0.0, 0.6))
+def test_campaign_thresholds_scale_with_the_peaks_and_ignore_the_order_of_runs(seed, scale, spread):
+    """calibrate: peaks times c give thresholds times c; the runs in another order give the same thresholds
+    (the runs are exchangeable samples); the fitted rate is the target's unless the level is an order statistic."""
+    from scipy import stats
+
+    from elasticjoint.campaigns import calibrate
+
+    rng = np.random.default_rng(seed)
+    R, k, n = 40, 20, 1
+    s = np.repeat(np.exp(spread * rng.standard_normal(R)), k)
+    peaks = np.column_stack([stats.gumbel_r.rvs(loc=s * (1 + c), scale=0.2 * s, random_state=rng) for c in range(4)])
+    kw = dict(counts=[k] * R, n=n, rate_per_hour=1.0, window=0.25, robot="x", case="y")
+    base = calibrate(peaks, ["sigma", "r", "any(sigma,r)"], **kw)
+    scaled = calibrate(scale * peaks, ["sigma", "r", "any(sigma,r)"], **kw)
+    order = rng.permutation(R)
+    shuffled = calibrate(peaks.reshape(R, k, 4)[order].reshape(-1, 4), ["sigma", "r", "any(sigma,r)"], **kw)
+    for name, d in base.detectors.items():
+        np.testing.assert_allclose(scaled.detectors[name].thresholds, scale * np.asarray(d.thresholds), rtol=1e-5)
+        np.testing.assert_allclose(shuffled.detectors[name].thresholds, d.thresholds, rtol=1e-9)
+        assert shuffled.detectors[name].cluster_size == d.cluster_size
+        if d.method != "empirical":
+            assert d.false_alarms_per_hour == pytest.approx(1.0, rel=1e-6)
