@@ -346,6 +346,12 @@ def _level(windows: np.ndarray, window: float, rate: float, kw: dict[str, Any], 
     return fit_threshold(run_peaks, windows.shape[1] * window, rate, **kw)
 
 
+def _runs_fit(Z: np.ndarray, block: float, rate: float, cluster: float, kw: dict[str, Any]) -> ThresholdFit:
+    """The fit of the runs' peaks ``Z`` at ``rate / cluster`` alarming runs per hour; the extrapolation
+    rule stays the target's (``rate`` per hour), not the runs'."""
+    return fit_threshold(Z, block, rate / cluster, **{**kw, "max_extrapolation": kw["max_extrapolation"] * cluster})
+
+
 def check_runs(runs: int, windows_per_run: int, window: float, rate_per_hour: float, *, repeatable: bool) -> None:
     """Before any run: CalibrationError unless ``runs`` runs of ``windows_per_run`` windows can give
     thresholds for ``rate_per_hour`` (the rules of :func:`~elasticjoint.thresholds.check_calibration_data`,
@@ -424,14 +430,10 @@ def calibrate(
             # level falls if that is lower (more runs above it: k where the alarms are)
             top = sorted(Z)[-min(R, max(5, int(np.ceil(CLUSTER_TOP * R))))]
             cluster = cluster_size(list(z), level=top)
-            fit = None
-            for _ in range(2):
-                # the extrapolation rule is the target's (X per hour), not the runs' X / k
-                fit = fit_threshold(Z, block, rate_per_hour / cluster,
-                                    **{**kw, "max_extrapolation": max_extrapolation * cluster})
-                if fit.threshold >= top:
-                    break
+            fit = _runs_fit(Z, block, rate_per_hour, cluster, kw)
+            if fit.threshold < top:
                 cluster = cluster_size(list(z), level=fit.threshold)
+                fit = _runs_fit(Z, block, rate_per_hour, cluster, kw)
             fit, method = _checked_tail(fit, Z, block, rate_per_hour / cluster, seed, max_extrapolation * cluster)
             if method == "empirical":
                 rate = float(np.count_nonzero(z > fit.threshold)) * 3600.0 / (R * block)

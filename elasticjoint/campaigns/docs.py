@@ -17,7 +17,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .generator import CampaignConfig
+import numpy as np
+
+from .generator import CampaignConfig, base_scenario
 from .report import report_markdown, table
 from .runner import CampaignResult, run_campaign
 
@@ -73,12 +75,6 @@ def _commands(c: DocCampaign, quick: bool, work: Path) -> list[str]:
 
 def _scaled_note(result: CampaignResult) -> str:
     """``r_scaled``'s thresholds against the noise the torque sensors predict for ``|r_j| / L_j``."""
-    import math
-
-    import numpy as np
-
-    from .generator import base_scenario
-
     d = result.calibration.detectors.get("r_scaled")
     s = base_scenario(result.config)
     gamma = getattr(s.sensors, "torque", 0.0)
@@ -90,7 +86,7 @@ def _scaled_note(result: CampaignResult) -> str:
     ratio = np.asarray(d.thresholds) / std
     return (
         f"`r_scaled` against the noise model: torque sensors reading {gamma:g} of the torque give `r_j / L_j` a "
-        f"standard deviation of {gamma:g} sqrt((1 - a) / 2) = {math.fsum(std) / std.size:.3g} (K_I = "
+        f"standard deviation of {gamma:g} sqrt((1 - a) / 2) = {float(np.mean(std)):.3g} (K_I = "
         f"{', '.join(f'{g:g}' for g in sorted(set(gain.tolist())))} 1/s, T = {1e3 * s.control_period:g} ms); its "
         f"thresholds are {', '.join(f'{x:.2g}' for x in ratio)} of them, joint by joint (a joint whose torque stays "
         "below its floor has a lower one)."

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import MeasurementError, ParameterError
 from ..sensors import Measurement
 from .base import check_batch_sample, check_sample
 
@@ -119,7 +119,7 @@ class TorqueLevel:
         if batch or self._rows is not None:
             V = check_batch_sample(t, measurement, tau_m, self.n, self._t, self._rows)
             if self._gain_rows is not None and self._gain_rows.shape[0] not in (1, V):
-                raise ParameterError("q", measurement.q.shape, f"must have {self._gain_rows.shape[0]} rows")
+                raise MeasurementError("q", measurement.q.shape, f"must have {self._gain_rows.shape[0]} rows, one per stacked monitor")
             gain = self.gain if self._gain_rows is None else self._gain_rows
             floor = self.floor if self._floor_rows is None else self._floor_rows
             rows = V
@@ -134,8 +134,6 @@ class TorqueLevel:
             ms = b * self._ms + (1.0 - b) * square
         level = np.sqrt(floor * floor + ms)
         if not math.isfinite(float(level.sum())):
-            from ..errors import MeasurementError
-
             raise MeasurementError("tau_J", measurement.tau_J, "gives a non-finite torque level (overflow)")
         self._t, self._ms, self._rows, self.level = float(t), ms, rows, level
         return level
