@@ -31,10 +31,10 @@ if str(ROOT) not in sys.path:  # run from a checkout without installing
     sys.path.insert(0, str(ROOT))
 
 import elasticjoint as ej  # noqa: E402
-from elasticjoint.contacts import ContactSchedule, PointForce  # noqa: E402
-from elasticjoint.control import MotorPDController  # noqa: E402
 from elasticjoint.experiments import SCENARIOS, Phase, Scenario  # noqa: E402
-from elasticjoint.sensors import SensorModel  # noqa: E402
+from elasticjoint.simulation.control import MotorPDController  # noqa: E402
+from elasticjoint.simulation.point_forces import ContactSchedule, PointForce  # noqa: E402
+from elasticjoint.simulation.sensors import SensorModel  # noqa: E402
 from elasticjoint.trajectories import report_joint_trajectory  # noqa: E402
 
 

@@ -53,7 +53,7 @@ from _common import (
 import elasticjoint as ej
 from elasticjoint.experiments import prepare_run, run_scenario, run_scenarios
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.simulation import RunSpec, simulate_batch, simulate_runs
+from elasticjoint.simulation.loop import RunSpec, simulate_batch, simulate_runs
 
 VARIANTS = 64
 

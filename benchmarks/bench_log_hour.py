@@ -19,8 +19,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from elasticjoint import load_robot
-from elasticjoint.log_monitor import monitor_log
-from elasticjoint.logs import LogReader
+from elasticjoint.logs.monitor import monitor_log
+from elasticjoint.logs.reader import LogReader
 
 HERE = Path(__file__).parent
 DATA = HERE.parent / "tests" / "data"

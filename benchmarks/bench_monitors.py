@@ -23,9 +23,9 @@ import pinocchio as pin
 from _common import FRICTIONS, Section, per_call, us
 
 import elasticjoint as ej
+from elasticjoint.measurement import Measurement
 from elasticjoint.monitors import EnergyResidual, MomentumResidual
 from elasticjoint.monitors.base import check_sample
-from elasticjoint.sensors import Measurement
 
 
 def _samples(robot: ej.ElasticRobot, count: int) -> list[tuple[float, Measurement, np.ndarray]]:

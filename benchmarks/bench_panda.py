@@ -22,10 +22,10 @@ import numpy as np
 import pinocchio as pin
 
 import elasticjoint as ej
-from elasticjoint.contacts import PointForce
 from elasticjoint.experiments import run_study
+from elasticjoint.measurement import Measurement
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.sensors import Measurement
+from elasticjoint.simulation.point_forces import PointForce
 from elasticjoint.trajectories import CartesianWaypointPath, cartesian_trajectory, joint_trajectory
 
 READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])

@@ -38,7 +38,7 @@ from _common import ROOT, Section, Stopwatch
 
 from elasticjoint.experiments import ScenarioRun, expand_cases, prepare_run
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.result import SimulationResult
+from elasticjoint.simulation.result import SimulationResult
 
 
 def _pieces() -> dict[str, tuple[object, str]]:

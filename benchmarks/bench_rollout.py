@@ -34,7 +34,7 @@ import numpy as np
 from _common import Section, batch_variants, interleaved
 from bench_batch import VARIANTS, energy_only_specs
 
-from elasticjoint.simulation import simulate_runs
+from elasticjoint.simulation.loop import simulate_runs
 
 
 def run(quick: bool = False) -> Section:

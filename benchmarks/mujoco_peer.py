@@ -37,7 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from elasticjoint import ElasticRobot, Measurement
-from elasticjoint.sensors import SensorModel, SensorReader
+from elasticjoint.simulation.sensors import SensorModel, SensorReader
 
 try:
     import mujoco
@@ -196,7 +196,7 @@ class MuJoCoElastic:
             duration: [s], a whole number of control periods.
             state: initial :class:`~elasticjoint.State`.
             controller: ``controller(t, measurement) -> tau_m`` (the project's controller).
-            schedule: the contacts (a :class:`~elasticjoint.contacts.ContactSchedule`).
+            schedule: the contacts (a :class:`~elasticjoint.simulation.point_forces.ContactSchedule`).
             control_period: [s], a whole number of plant steps.
             substeps_inside: True: ``mj_step(nstep=T_c / h)`` once per control period,
                 the contact wrenches held over the period (evaluated at its midpoint with
@@ -207,7 +207,7 @@ class MuJoCoElastic:
                 the controller sees and the torque held over the period that ended; their
                 outputs are kept in :attr:`signals` by name.
             sensors: the measurement model (the project's
-                :class:`~elasticjoint.sensors.SensorReader` draws the noise; default ideal).
+                :class:`~elasticjoint.simulation.sensors.SensorReader` draws the noise; default ideal).
         """
         m, d = self.model, self.data
         h = self.plant_step
@@ -264,7 +264,7 @@ class MuJoCoRollout:
     ``T_c / h`` physics steps, and the motor torques (``qfrc_applied`` on the
     rotor dofs, held over the period) from the PD law of eq. 22 evaluated in
     numpy on all variants at once from the tables of the project's
-    :class:`~elasticjoint.control.MotorPDController` objects. No contacts, no
+    :class:`~elasticjoint.simulation.control.MotorPDController` objects. No contacts, no
     sensor noise, no monitor.
 
     Args:
@@ -325,7 +325,7 @@ class MuJoCoRollout:
         Args:
             duration: [s], a whole number of control periods.
             states: each variant's initial :class:`~elasticjoint.State`.
-            controllers: each variant's :class:`~elasticjoint.control.MotorPDController`
+            controllers: each variant's :class:`~elasticjoint.simulation.control.MotorPDController`
                 (its gains and tables of ``tau_d``, ``theta_d``, ``dtheta_d`` on the control grid).
             control_period: [s], a whole number of plant steps.
         """

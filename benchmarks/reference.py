@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from elasticjoint import ElasticRobot, Measurement
-from elasticjoint.contacts import PointForceTorque
+from elasticjoint.simulation.point_forces import PointForceTorque
 
 
 def rk4_reference(

@@ -1,70 +1,53 @@
 """elasticjoint: elastic-joint robots on Pinocchio, and collision detection from their own sensors.
 
-The public names are listed in ``__all__``; the modules follow the data flow
-robot -> integrator -> sensors -> controller and monitors -> detector -> result,
-and experiments (scenario -> run -> summaries) -> plots and replay.
+The subpackages follow the data flow model -> simulation -> monitors ->
+detection -> experiments -> plots and replay (see the README's "Where things
+are"). This top level holds what a first script needs; everything else is
+imported from its subpackage.
 """
 
 from __future__ import annotations
 
-from .contacts import ContactSchedule, PointForce
-from .control import ControlGains, MotorPDController
-from .errors import (
-    CalibrationError,
-    ElasticJointError,
-    LogError,
-    LogFormatError,
-    MeasurementError,
-    ModelError,
-    ParameterError,
-    ScheduleError,
-    SimulationError,
-)
-from .experiments import SCENARIOS, Scenario, ScenarioRun, run_scenario, run_scenarios, run_study
-from .friction import CoulombViscousFriction, FrictionModel, NoFriction, ViscousFriction
-from .integrator import SemiImplicitEuler, StormerVerlet, SymplecticEuler
-from .monitors import EnergyResidual, MomentumResidual
-from .robot import ElasticRobot, PowerTerms, State, load_robot
-from .sensors import IDEAL_SENSORS, Measurement, OriginalModelNoise, SensorModel
-from .simulation import Monitor, RunSpec, SimulationResult, simulate, simulate_runs
+from typing import Any
+
+from ._deprecated import install as _install_deprecated_modules
+from ._deprecated import moved_name as _moved_name
+from .errors import ElasticJointError, ParameterError
+from .experiments.presets import SCENARIOS
+from .experiments.run import run_scenario, run_scenarios, run_study
+from .experiments.scenario import Scenario
+from .experiments.scenario_run import ScenarioRun
+from .measurement import Measurement
+from .model.loading import load_robot
+from .model.robot import ElasticRobot, State
+from .monitors.energy_residual import EnergyResidual
+from .monitors.momentum_residual import MomentumResidual
+from .simulation.control import ControlGains, MotorPDController
+from .simulation.loop import RunSpec, simulate, simulate_runs
+from .simulation.point_forces import ContactSchedule, PointForce
+from .simulation.result import SimulationResult
+from .simulation.sensors import OriginalModelNoise, SensorModel
 
 __version__ = "0.1.0"
 
 __all__ = [
     "__version__",
     "ElasticJointError",
-    "LogFormatError",
-    "LogError",
-    "CalibrationError",
-    "MeasurementError",
-    "ModelError",
     "ParameterError",
-    "ScheduleError",
-    "SimulationError",
-    "FrictionModel",
-    "NoFriction",
-    "ViscousFriction",
-    "CoulombViscousFriction",
     "ElasticRobot",
     "State",
-    "PowerTerms",
     "load_robot",
-    "SemiImplicitEuler",
-    "SymplecticEuler",
-    "StormerVerlet",
     "Measurement",
     "SensorModel",
     "OriginalModelNoise",
-    "IDEAL_SENSORS",
-    "Monitor",
-    "SimulationResult",
-    "simulate",
-    "RunSpec",
-    "simulate_runs",
     "PointForce",
     "ContactSchedule",
     "ControlGains",
     "MotorPDController",
+    "RunSpec",
+    "simulate",
+    "simulate_runs",
+    "SimulationResult",
     "EnergyResidual",
     "MomentumResidual",
     "Scenario",
@@ -74,3 +57,10 @@ __all__ = [
     "run_scenarios",
     "run_study",
 ]
+
+_install_deprecated_modules()
+
+
+def __getattr__(name: str) -> Any:
+    """Names the top level held before version 0.2, found in their subpackage with a DeprecationWarning."""
+    return _moved_name(name)

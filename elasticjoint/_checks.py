@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import ParameterError, SimulationError
 
-__all__ = ["parameter_vector", "as_torque"]
+__all__ = ["parameter_vector", "as_torque", "check_rates"]
 
 
 def parameter_vector(name: str, value: Any, n: int | None = None, *, strict: bool = False) -> np.ndarray:
@@ -54,3 +54,37 @@ def as_torque(value: Any, n: int, what: str, t: float) -> np.ndarray:
     if not math.isfinite(arr.dot(arr)) and not np.all(np.isfinite(arr)):
         raise SimulationError(f"{what} returned a non-finite torque {arr!r}", t)
     return arr
+
+
+def check_rates(plant_step: float, control_period: float, duration: float | None = None) -> tuple[int, int]:
+    """Check the plant step, control period and duration; return (substeps, periods).
+
+    Raises:
+        ParameterError: the control period is not a whole number of plant steps,
+            or the duration not a whole number of control periods.
+    """
+    h, tc = float(plant_step), float(control_period)
+    if not np.isfinite(h) or h <= 0.0:
+        raise ParameterError("plant_step", plant_step, "must be a positive number of seconds")
+    if not np.isfinite(tc) or tc <= 0.0:
+        raise ParameterError("control_period", control_period, "must be a positive number of seconds")
+    ratio = tc / h
+    substeps = int(round(ratio))
+    if substeps < 1 or abs(ratio - substeps) > 1e-9 * max(1.0, ratio):
+        raise ParameterError(
+            "plant_step",
+            plant_step,
+            f"the control period {control_period!r} s must be a whole number of plant steps "
+            f"(it is {ratio:.6g} steps)",
+        )
+    periods = 0
+    if duration is not None:
+        d = float(duration)
+        if not np.isfinite(d) or d < 0.0:
+            raise ParameterError("duration", duration, "must be a finite number of seconds >= 0")
+        periods = int(round(d / tc))
+        if abs(d / tc - periods) > 1e-9 * max(1.0, d / tc):
+            raise ParameterError(
+                "duration", duration, f"must be a whole number of control periods ({control_period!r} s)"
+            )
+    return substeps, periods

@@ -4,8 +4,8 @@
 one PNG per figure of the report, one CSV log per run (one row per monitor
 sample), and ``summary.json``; ``elasticjoint document`` turns a summary into
 ``docs/REPRODUCTION.md``. ``elasticjoint monitor`` runs the monitors over a
-robot's log (:mod:`elasticjoint.log_monitor`), ``elasticjoint calibrate``
-writes a calibrated sidecar (:mod:`elasticjoint.calibration`).
+robot's log (:mod:`elasticjoint.logs.monitor`), ``elasticjoint calibrate``
+writes a calibrated sidecar (:mod:`elasticjoint.logs.calibration`).
 """
 
 from __future__ import annotations
@@ -147,7 +147,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def campaign_command(args: argparse.Namespace) -> None:
     """``elasticjoint campaign``: build the config, run it, print the summary."""
-    from .campaigns import CampaignConfig, run_campaign, summarize
+    from .campaigns.evaluation import summarize
+    from .campaigns.generator import CampaignConfig
+    from .campaigns.runner import run_campaign
 
     kwargs = {}
     if args.detector:
@@ -192,10 +194,11 @@ def _window(text: str | None) -> tuple[float, float] | None:
 
 def _log_command(args: argparse.Namespace) -> None:
     """``elasticjoint monitor`` and ``elasticjoint calibrate``."""
-    from .calibration import CalibrationSettings
-    from .log_monitor import InjectedContact, calibrate_log, monitor_log
-    from .logs import LogReader
-    from .robot import ElasticRobot, load_robot
+    from .logs.calibration import CalibrationSettings
+    from .logs.monitor import InjectedContact, calibrate_log, monitor_log
+    from .logs.reader import LogReader
+    from .model.loading import load_robot
+    from .model.robot import ElasticRobot
 
     robot_arg = Path(args.robot)
     if args.sidecar is not None:
@@ -258,7 +261,8 @@ def reproduce(
     figure needs together (the friction sweep) stay in one group. ``jobs=1``
     (and ``view``) runs everything in this process.
     """
-    from .experiments import PHASES, expand_cases
+    from .experiments.presets import expand_cases
+    from .experiments.scenario import PHASES
 
     requested = list(cases or ["all"])
     body = BODY_CONTACT_CASE in requested
@@ -300,7 +304,7 @@ def reproduce(
                     bar.update(len(done))
         if bar is not None:
             bar.close()
-    from .plotting import FIGURE_FILES
+    from .plotting.report import FIGURE_FILES
 
     order = {stem: i for i, stem in enumerate(FIGURE_FILES)}
     written.sort(key=lambda name: order.get(Path(name).stem, len(order)))
@@ -325,7 +329,7 @@ def reproduce(
         summary["wall_time_total"] = time.perf_counter() - started
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
     if doc is not None:
-        from .reproduction import write_reproduction
+        from .reproduction.document import write_reproduction
 
         write_reproduction(summary, doc)
     return summary
@@ -400,7 +404,7 @@ def _positive_float(text: str) -> float:
 
 def _case_groups(names: list[str], jobs: int) -> list[list[str]]:
     """The cases in at most ``jobs`` groups of similar size; the cases a figure needs together stay together."""
-    from .plotting import FIGURES
+    from .plotting.report import FIGURES
 
     parts: list[list[str]] = [[n] for n in names]
     for _, needed, _ in FIGURES.values():
@@ -418,7 +422,7 @@ def _reproduce_group(
     names: list[str], out: Path, figures: bool, npz: bool, progress: bool, view: bool, speed: float
 ) -> tuple[dict[str, Any], list[str]]:
     """Run cases as one batch, write their logs and the figures they make; return (summaries, figure files)."""
-    from .experiments import run_scenarios
+    from .experiments.run import run_scenarios
 
     # every case in one list: the engine simulates those that can share a batch together
     runs = dict(zip(names, run_scenarios(names, progress=progress), strict=True))
@@ -436,12 +440,13 @@ def _reproduce_group(
         if npz:
             run.result.to_npz(out / f"{name}.npz")
         if view:
-            from .viz import play
+            from .viz.live import play
 
             play(run, speed=speed)
     written: list[str] = []
     if figures:
-        from .plotting import write_figures, write_momentum_figure
+        from .plotting.momentum import write_momentum_figure
+        from .plotting.report import write_figures
 
         written = [p.name for p in write_figures(runs, out)]
         if "ideal" in runs and runs["ideal"].momentum is not None:
@@ -460,8 +465,8 @@ def _json_default(x: Any) -> Any:
 
 
 def _cmd_list() -> None:
-    from .catalog import available_robots
-    from .experiments import CASE_GROUPS, SCENARIOS
+    from .experiments.presets import CASE_GROUPS, SCENARIOS
+    from .model.catalog import available_robots
 
     print("cases:")
     for name, s in SCENARIOS.items():
@@ -502,13 +507,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 )
             print(f"wrote {args.out / 'summary.json'}")
         elif args.command == "document":
-            from .reproduction import write_reproduction
+            from .reproduction.document import write_reproduction
 
             summary = json.loads(args.summary.read_text())
             write_reproduction(summary, args.output)
             print(f"wrote {args.output}")
         elif args.command == "replay":
-            from .viz import replay_command
+            from .viz.replay import replay_command
 
             path = replay_command(args.log, args.html, robot=args.robot, fps=args.fps, threshold=args.threshold)
             print(f"wrote {path}")
@@ -519,7 +524,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "campaign":
             campaign_command(args)
         elif args.command == "campaign-docs":
-            from .campaigns.docs import write_campaign_docs
+            from .reproduction.campaigns import write_campaign_docs
 
             path = write_campaign_docs(args.output, args.work, quick=args.quick, workers=args.workers)
             print(f"wrote {path}")

@@ -21,7 +21,7 @@ import numpy as np
 
 from elasticjoint import ElasticRobot, Measurement, load_robot
 from elasticjoint.experiments import SCENARIOS, ScenarioRun, run_scenario
-from elasticjoint.result import SimulationResult
+from elasticjoint.simulation.result import SimulationResult
 
 #: Duration of the shortened noisy / friction runs [s] (phases A, B, part of C).
 SHORT = 7.0

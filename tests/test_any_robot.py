@@ -33,11 +33,11 @@ import pinocchio as pin
 import pytest
 
 import elasticjoint as ej
-from elasticjoint import ElasticRobot, ModelError, ParameterError, State, load_robot, simulate
-from elasticjoint.catalog import available_robots, describe_robot, example_robot_data_directory
-from elasticjoint.contacts import ContactSchedule, PointForce
-from elasticjoint.errors import ScheduleError
+from elasticjoint import ElasticRobot, ParameterError, State, load_robot, simulate
+from elasticjoint.errors import ModelError, ScheduleError
 from elasticjoint.experiments import quiet_sigma, run_study
+from elasticjoint.model.catalog import available_robots, describe_robot, example_robot_data_directory
+from elasticjoint.simulation.point_forces import ContactSchedule, PointForce
 from elasticjoint.trajectories import joint_trajectory
 
 ROBOTS = Path(__file__).parents[1] / "robots"

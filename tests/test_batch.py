@@ -17,13 +17,14 @@ import math
 import numpy as np
 import pytest
 
-from elasticjoint import ParameterError, SensorModel, SimulationError, simulate
-from elasticjoint.contacts import ContactSchedule, PointForce
-from elasticjoint.control import MotorPDController
+from elasticjoint import ParameterError, SensorModel, simulate
+from elasticjoint.errors import SimulationError
 from elasticjoint.experiments import SCENARIOS, run_scenario, run_scenarios
-from elasticjoint.friction import CoulombViscousFriction
+from elasticjoint.model.friction import CoulombViscousFriction
 from elasticjoint.monitors import EnergyResidual, MomentumResidual
-from elasticjoint.simulation import simulate_batch
+from elasticjoint.simulation.control import MotorPDController
+from elasticjoint.simulation.loop import simulate_batch
+from elasticjoint.simulation.point_forces import ContactSchedule, PointForce
 from elasticjoint.trajectories import report_joint_trajectory
 
 T = 0.3

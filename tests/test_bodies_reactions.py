@@ -73,7 +73,7 @@ def test_post_collision_resume_and_abort() -> None:
 
     from elasticjoint.bodies.reactions import ReactionController
     from elasticjoint.bodies.scenarios import prepare_body_run
-    from elasticjoint.simulation import simulate_runs
+    from elasticjoint.simulation.loop import simulate_runs
 
     spec, contact, ctrl, _ = prepare_body_run(s, "stop")
     ctrl.after = "abort"

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.calibration: known friction and payload recovered, consistency, the sidecar round trip."""
+"""Tests of elasticjoint.logs.calibration: known friction and payload recovered, consistency, the sidecar round trip."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import pinocchio as pin
 import pytest
 
 from elasticjoint import ElasticRobot, load_robot
-from elasticjoint.calibration import CalibrationSettings, calibrate, physical_consistency
 from elasticjoint.errors import CalibrationError
-from elasticjoint.log_monitor import calibrate_log
-from elasticjoint.logs import LogReader
+from elasticjoint.logs.calibration import CalibrationSettings, calibrate, physical_consistency
+from elasticjoint.logs.monitor import calibrate_log
+from elasticjoint.logs.reader import LogReader
 
 DATA = Path(__file__).parent / "data"
 

@@ -27,9 +27,9 @@ from elasticjoint.campaigns import (
 )
 from elasticjoint.campaigns.evaluation import quiet_mask
 from elasticjoint.cli import main
+from elasticjoint.detection.thresholds import fit_threshold, window_maxima
 from elasticjoint.errors import CalibrationError, ParameterError
-from elasticjoint.robot import load_robot
-from elasticjoint.thresholds import fit_threshold, window_maxima
+from elasticjoint.model.loading import load_robot
 
 SMALL = {"runs": 20, "duration": 5.0, "chunk": 10, "target_false_alarms_per_hour": 50.0}
 
@@ -161,7 +161,7 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
     its threshold where the calibration runs exceed it far more often than the rate allows."""
     from scipy import stats
 
-    from elasticjoint.campaigns.calibration import _consistent
+    from elasticjoint.campaigns.threshold_calibration import _consistent
 
     rng = np.random.default_rng(3)
     n, R, k, w = 1, 300, 40, 0.25
@@ -193,7 +193,7 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
 def test_the_empirical_level_when_both_tails_are_refuted():
     """Run peaks no Gumbel or GEV fits (a few runs far above a tight bulk): the level is the run peak
     exceeded by max(1, round(E)) runs, its interval from the runs' bootstrap, its rate the windows above."""
-    from elasticjoint.campaigns.calibration import _checked_tail
+    from elasticjoint.campaigns.threshold_calibration import _checked_tail
 
     Z = np.r_[np.linspace(1.0, 1.01, 290), [5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0]]
     fit = fit_threshold(Z, 10.0, 1.0)

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.catalog: the robots are found, Pinocchio and yourdfpy
+"""Tests of elasticjoint.model.catalog: the robots are found, Pinocchio and yourdfpy
 load them, meshes resolve, errors name what is wrong."""
 
 from __future__ import annotations
@@ -13,8 +13,9 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from elasticjoint import catalog
-from elasticjoint.catalog import (
+from elasticjoint.errors import ModelError
+from elasticjoint.model import catalog
+from elasticjoint.model.catalog import (
     RobotDescription,
     available_robots,
     describe_robot,
@@ -22,7 +23,6 @@ from elasticjoint.catalog import (
     resolve_resource,
     robots_directory,
 )
-from elasticjoint.errors import ModelError
 
 # name -> (active joints, visual geometry objects, yourdfpy mesh visuals)
 EXPECTED = {

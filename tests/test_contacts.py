@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.contacts: point forces, their profiles and schedule (eqs. 18-19).
+"""Tests of elasticjoint.simulation.point_forces: point forces, their profiles and schedule (eqs. 18-19).
 
 tau_ext = J_p(q)^T F (eq. 19) is checked against virtual work by finite
 differences of the contact points, the report's contacts against eq. 18 and
@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 from _runs import ideal_robot, ideal_run
 
-from elasticjoint import ElasticJointError, ScheduleError
-from elasticjoint.contacts import ContactSchedule, PointForce, contact_labels, report_contacts
+from elasticjoint import ElasticJointError
+from elasticjoint.errors import ScheduleError
+from elasticjoint.simulation.point_forces import ContactSchedule, PointForce, contact_labels, report_contacts
 from elasticjoint.trajectories import elbow3r_forward_kinematics
 
 POSES = [np.array([0.4, -0.6, 1.3]), np.array([np.pi / 2, -0.8230, 1.9823]), np.array([-1.0, 0.3, 0.7])]

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.control: the motor PD law of eq. 22 and its full-feedforward option.
+"""Tests of elasticjoint.simulation.control: the motor PD law of eq. 22 and its full-feedforward option.
 
 theta_d = q_d + K_J^-1 g(q_d), tau_d = g(q_d); tau_m = tau_d + K_P (theta_d - theta) - K_D theta_dot,
 held constant over each control period; feedforward="full" uses the elastic-joint
@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 from _runs import Q_START, ideal_robot, ideal_run
 
-from elasticjoint import Measurement, ParameterError, SemiImplicitEuler, simulate
-from elasticjoint.control import ControlGains, MotorPDController
+from elasticjoint import Measurement, ParameterError, simulate
 from elasticjoint.experiments import SCENARIOS, run_scenario
+from elasticjoint.simulation.control import ControlGains, MotorPDController
+from elasticjoint.simulation.integrator import SemiImplicitEuler
 from elasticjoint.trajectories import elbow3r_forward_kinematics, report_joint_trajectory
 
 PERIOD = 1e-3
@@ -219,7 +220,7 @@ def test_full_feedforward_has_no_spikes_at_the_paths_velocity_jumps():
     velocity jump would give thousands of Nm.
     """
     import elasticjoint as ej
-    from elasticjoint.control import MotorPDController
+    from elasticjoint.simulation.control import MotorPDController
     from elasticjoint.trajectories import report_joint_trajectory
 
     robot = ej.load_robot("elbow3r")

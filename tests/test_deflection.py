@@ -1,12 +1,12 @@
-"""Tests of elasticjoint.deflection: the link's position and velocity from the motor's and the joint torque."""
+"""Tests of elasticjoint.logs.deflection: the link's position and velocity from the motor's and the joint torque."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from elasticjoint.deflection import LinkFromMotor
 from elasticjoint.errors import ParameterError
+from elasticjoint.logs.deflection import LinkFromMotor
 
 
 def test_a_torque_ramp_gives_the_exact_deflection_rate_after_the_filter_settles():

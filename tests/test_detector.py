@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.monitors.detector: cd(sigma) = |sigma| > eps (eqs. 10-12).
+"""Tests of elasticjoint.detection.events: cd(sigma) = |sigma| > eps (eqs. 10-12).
 
 find_events (offline, over a whole signal) and ThresholdDetector (online,
 sample by sample) must give the same events: start at the first sample above
@@ -13,8 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from elasticjoint import ElasticJointError, MeasurementError, ParameterError
-from elasticjoint.monitors import Event, ThresholdDetector, find_events
+from elasticjoint import ElasticJointError, ParameterError
+from elasticjoint.detection.events import Event, ThresholdDetector, find_events
+from elasticjoint.errors import MeasurementError
 
 T = np.arange(12) * 0.1
 

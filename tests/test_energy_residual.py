@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.monitors.energy: the energy residual of eq. 13 as a monitor.
+"""Tests of elasticjoint.monitors.energy_residual: the energy residual of eq. 13 as a monitor.
 
 What sigma is (a first-order filter, gain k_sigma, of the external power
 q_dot^T tau_ext), that it runs on its own over a log, its options (friction
@@ -24,7 +24,8 @@ from _runs import (
     trapezoid,
 )
 
-from elasticjoint import ElasticJointError, MeasurementError, ParameterError
+from elasticjoint import ElasticJointError, ParameterError
+from elasticjoint.errors import MeasurementError
 from elasticjoint.experiments import SCENARIOS, build_monitors, run_scenario
 from elasticjoint.monitors import EnergyResidual
 
@@ -252,8 +253,8 @@ def test_time_not_after_the_previous_sample_is_refused_and_changes_nothing(when)
 
 def test_large_finite_values_are_not_refused_as_non_finite():
     """Finite entries whose sum overflows are still finite: the check must not blame tau_m."""
+    from elasticjoint.measurement import Measurement
     from elasticjoint.monitors.base import check_sample
-    from elasticjoint.sensors import Measurement
 
     big = np.full(3, 1e308)
     m = Measurement(0.0, big, big, big, big, big)
@@ -268,7 +269,7 @@ def test_joint_damping_and_link_friction_are_removed_from_the_balance(link_frict
     # eq. 9 with D_J and link friction: dE/dt = dq^T tau_ext + dtheta^T (tau_m - tau_F) - P_int; without a
     # contact sigma must stay at its discretisation level, far below P_int (before: sigma = -P_int)
     import elasticjoint as ej
-    from elasticjoint.friction import CoulombViscousFriction
+    from elasticjoint.model.friction import CoulombViscousFriction
     from elasticjoint.trajectories import report_joint_trajectory
 
     link = CoulombViscousFriction(0.3, 0.2, 0.05) if link_friction == "coulomb" else link_friction
@@ -288,7 +289,7 @@ def test_joint_damping_and_link_friction_are_removed_from_the_balance(link_frict
 
 def test_sigma_without_contact_is_a_first_order_discretisation_error():
     # the report's path for 3 s without contacts: sigma is the plant's O(h) error, nothing else
-    from elasticjoint.contacts import ContactSchedule
+    from elasticjoint.simulation.point_forces import ContactSchedule
 
     peaks = []
     for h in (1e-4, 5e-5):

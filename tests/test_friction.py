@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.friction: torques against closed forms, dissipativity, checks."""
+"""Tests of elasticjoint.model.friction: torques against closed forms, dissipativity, checks."""
 
 from __future__ import annotations
 
@@ -7,14 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from elasticjoint import (
-    CoulombViscousFriction,
-    ElasticJointError,
-    FrictionModel,
-    NoFriction,
-    ParameterError,
-    ViscousFriction,
-)
+from elasticjoint import ElasticJointError, ParameterError
+from elasticjoint.model.friction import CoulombViscousFriction, FrictionModel, NoFriction, ViscousFriction
 
 
 def test_viscous_torque_closed_form(rng):

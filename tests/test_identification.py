@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.identification: the contact force from r, and the contact point along a link.
+"""Tests of elasticjoint.detection.identification: the contact force from r, and the contact point along a link.
 
 Measured on the ideal run (tests/_runs.py): the tool-tip force of contact B,
 F_hat = (J_tip^T)^+ r, is within 0.43 % (mean) and 0.97 % (max) of
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from elasticjoint import ParameterError, load_robot
-from elasticjoint.identification import (
+from elasticjoint.detection.identification import (
     contact_force,
     contact_forces,
     force_errors,
@@ -166,7 +166,7 @@ def test_contact_points_in_the_ideal_run():
 
 
 def test_the_one_column_pseudo_inverse_is_numpys():
-    from elasticjoint.identification import _pinv
+    from elasticjoint.detection.identification import _pinv
 
     rng = np.random.default_rng(7)
     A = rng.standard_normal((401, 7, 1))

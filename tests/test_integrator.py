@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.integrator: energy behaviour, power balance (eq. 9), one step by hand.
+"""Tests of elasticjoint.simulation.integrator: energy behaviour, power balance (eq. 9), one step by hand.
 
 Free motion (tau_m = 0, no friction) from q = (0.3, 0.2, 0.5), dq = (1, 0, -1),
 theta = q + (0.01, -0.01, 0.02), dtheta = (0, 0.5, 0), for 20 s (a chaotic
@@ -22,8 +22,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from elasticjoint import CoulombViscousFriction, ParameterError, SemiImplicitEuler, State, simulate
-from elasticjoint.integrator import SymplecticEuler
+from elasticjoint import ParameterError, State, simulate
+from elasticjoint.model.friction import CoulombViscousFriction
+from elasticjoint.simulation.integrator import SemiImplicitEuler, SymplecticEuler
 
 Q0 = np.array([0.3, 0.2, 0.5])
 FREE_STATE = State(

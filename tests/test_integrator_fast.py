@@ -18,10 +18,16 @@ import pandas as pd
 import pinocchio as pin
 import pytest
 
-from elasticjoint import CoulombViscousFriction, ParameterError, SemiImplicitEuler, State, simulate
-from elasticjoint.contacts import ContactSchedule, PointForce, PointForceTorque, report_contacts
-from elasticjoint.integrator import StormerVerlet, make_integrator
-from elasticjoint.result import _csv_text
+from elasticjoint import ParameterError, State, simulate
+from elasticjoint.model.friction import CoulombViscousFriction
+from elasticjoint.simulation.integrator import SemiImplicitEuler, StormerVerlet, make_integrator
+from elasticjoint.simulation.point_forces import (
+    ContactSchedule,
+    PointForce,
+    PointForceTorque,
+    report_contacts,
+)
+from elasticjoint.simulation.result import _csv_text
 
 Q0 = np.array([0.3, 0.2, 0.5])
 STATE = State(Q0, np.array([1.0, 0.0, -1.0]), Q0 + np.array([0.01, -0.01, 0.02]), np.array([0.0, 0.5, 0.0]))

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.log_monitor and ``elasticjoint monitor | calibrate``: the simulator's logs read back
+"""Tests of elasticjoint.logs.monitor and ``elasticjoint monitor | calibrate``: the simulator's logs read back
 to the same residuals, which monitors a log allows, injected contacts on the real excerpt."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import pytest
 
 from elasticjoint import load_robot, simulate
 from elasticjoint.cli import main
-from elasticjoint.log_monitor import InjectedContact, available_monitors, calibrate_log, monitor_log
-from elasticjoint.logs import LogReader
+from elasticjoint.logs.monitor import InjectedContact, available_monitors, calibrate_log, monitor_log
+from elasticjoint.logs.reader import LogReader
 from elasticjoint.monitors import MomentumResidual
 
 DATA = Path(__file__).parent / "data"

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.log_stats: the histogram's percentile against numpy's, the envelope against the samples."""
+"""Tests of elasticjoint.logs.stats: the histogram's percentile against numpy's, the envelope against the samples."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from elasticjoint.errors import ParameterError
-from elasticjoint.log_stats import HISTOGRAM_EDGES, AbsHistogram, MinMaxEnvelope
+from elasticjoint.logs.stats import HISTOGRAM_EDGES, AbsHistogram, MinMaxEnvelope
 
 
 def test_the_histogram_percentile_is_within_one_bin_above_the_exact_one():

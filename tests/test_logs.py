@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from elasticjoint.errors import LogError
-from elasticjoint.logs import LogReader, parse_column_map, resolve_columns
+from elasticjoint.logs.reader import LogReader, parse_column_map, resolve_columns
 
 DATA = Path(__file__).parent / "data"
 EXCERPT = DATA / "iiwa14_J2_chirp_excerpt.csv.gz"

@@ -1,4 +1,4 @@
-"""Tests of the generalized-momentum residual (elasticjoint.monitors.momentum) and its scenario log.
+"""Tests of the generalized-momentum residual (elasticjoint.monitors.momentum_residual) and its scenario log.
 
 Numbers measured on the ideal case (30 s, plant 10 kHz, monitor 1 kHz, K_I = 50 1/s):
 max |r_j| outside contacts and 0.2 s (10/K_I) after each, link-side variant,
@@ -16,10 +16,13 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from elasticjoint import CoulombViscousFriction, MeasurementError, ParameterError, load_robot, simulate
+from elasticjoint import ParameterError, load_robot, simulate
+from elasticjoint.detection.isolation import isolate, isolate_series
+from elasticjoint.errors import MeasurementError
 from elasticjoint.experiments import SCENARIOS, momentum_quiet_mask
-from elasticjoint.monitors import MomentumResidual, isolate, isolate_series
-from elasticjoint.sensors import Measurement
+from elasticjoint.measurement import Measurement
+from elasticjoint.model.friction import CoulombViscousFriction
+from elasticjoint.monitors import MomentumResidual
 
 try:  # the session's shared run (tests/_runs.py), so the 30 s case runs once for every test file
     from _runs import ideal_run
@@ -86,7 +89,7 @@ def test_point_force_at_rest_follows_the_filtered_external_torque():
     first-order filter of the true tau_ext (its interval means) within 1 % of max |tau_ext| at every
     sample (the largest, 0.5 %, just after the onset, where the step excites the joint elasticity and
     the trapezoid on tau_J misses the kink) and within 0.1 % after 5 time constants."""
-    from elasticjoint.contacts import ContactSchedule, PointForce
+    from elasticjoint.simulation.point_forces import ContactSchedule, PointForce
 
     robot = elbow()
     ctrl, eq = hold_controller(robot, Q0)

@@ -9,8 +9,8 @@ import pytest
 
 import elasticjoint as ej
 from elasticjoint import OriginalModelNoise, ParameterError
-from elasticjoint.contacts import ContactSchedule
-from elasticjoint.simulation import simulate_batch
+from elasticjoint.simulation.loop import simulate_batch
+from elasticjoint.simulation.point_forces import ContactSchedule
 
 Q_START = np.array([math.pi / 2, -0.8230, 1.9823])
 QUIET = ContactSchedule([])

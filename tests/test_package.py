@@ -14,17 +14,17 @@ def test_every_public_name_exists():
     assert len(elasticjoint.__all__) == len(set(elasticjoint.__all__))
     missing = [name for name in elasticjoint.__all__ if not hasattr(elasticjoint, name)]
     assert missing == []
-    core = ("ElasticRobot", "simulate", "SemiImplicitEuler", "load_robot", "ElasticJointError")
+    core = ("ElasticRobot", "simulate", "load_robot", "ElasticJointError")
     for name in core:
         assert name in elasticjoint.__all__
 
 
 def test_the_experiment_names_are_public_and_are_the_modules_own():
-    from elasticjoint import contacts, control, experiments, monitors, simulation
+    from elasticjoint import experiments, monitors, simulation
 
     owners = {
-        "EnergyResidual": monitors, "MomentumResidual": monitors, "PointForce": contacts,
-        "MotorPDController": control, "Scenario": experiments, "ScenarioRun": experiments,
+        "EnergyResidual": monitors, "MomentumResidual": monitors, "PointForce": simulation,
+        "MotorPDController": simulation, "Scenario": experiments, "ScenarioRun": experiments,
         "SCENARIOS": experiments, "run_scenario": experiments, "run_scenarios": experiments,
         "run_study": experiments, "RunSpec": simulation, "simulate_runs": simulation,
     }

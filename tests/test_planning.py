@@ -1,5 +1,5 @@
 """Tests of elasticjoint.trajectories (joint waypoints, Cartesian paths and inverse kinematics
-on the Panda and the UR5), elasticjoint.experiments.gains, and the one-call study."""
+on the Panda and the UR5), elasticjoint.simulation.gains, and the one-call study."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ import pytest
 from matplotlib.figure import Figure
 
 from elasticjoint import ParameterError, load_robot
-from elasticjoint.contacts import PointForce
-from elasticjoint.control import ControlGains, MotorPDController
 from elasticjoint.errors import ModelError
 from elasticjoint.experiments import motor_pd_gains, run_study
 from elasticjoint.plotting import plot_study
+from elasticjoint.simulation.control import ControlGains, MotorPDController
+from elasticjoint.simulation.point_forces import PointForce
 from elasticjoint.trajectories import (
     CartesianWaypointPath,
     PlannedTrajectory,

@@ -16,7 +16,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from elasticjoint import load_robot  # noqa: E402
 from elasticjoint.errors import ParameterError  # noqa: E402
 from elasticjoint.experiments import SCENARIOS, ScenarioRun, run_scenario  # noqa: E402
-from elasticjoint.plotting import (  # noqa: E402
+from elasticjoint.plotting import (
     DPI,
     FIGSIZE,
     FIGURES,

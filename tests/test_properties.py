@@ -20,10 +20,10 @@ from hypothesis import strategies as st
 
 import elasticjoint as ej
 from elasticjoint.errors import ElasticJointError, MeasurementError, ModelError, ParameterError
-from elasticjoint.logs import LogReader
+from elasticjoint.logs.reader import LogReader
+from elasticjoint.model.sidecar import DEFAULT_COULOMB_VELOCITY, PARAMETER_NAMES, load_sidecar
 from elasticjoint.monitors import EnergyResidual, MomentumResidual
-from elasticjoint.result import SimulationResult, read_log
-from elasticjoint.sidecar import DEFAULT_COULOMB_VELOCITY, PARAMETER_NAMES, load_sidecar
+from elasticjoint.simulation.result import SimulationResult, read_log
 
 FAST = settings(
     max_examples=100, derandomize=True, database=None, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]

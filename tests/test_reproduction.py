@@ -10,7 +10,7 @@ import copy
 
 import pytest
 
-from elasticjoint.reproduction import (
+from elasticjoint.reproduction.document import (
     EXPLANATIONS,
     REPORT_CLAIMS,
     CaseClaims,

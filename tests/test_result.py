@@ -1,4 +1,4 @@
-"""Tests of a run's log files (elasticjoint.result): Parquet and CSV through pyarrow, read back
+"""Tests of a run's log files (elasticjoint.simulation.result): Parquet and CSV through pyarrow, read back
 bit for bit, and the errors on files that are not logs.
 
 The run is 0.2 s of the 3R elbow held at rest with a 5 Nm joint-2 torque from 0.1 s on (the
@@ -23,7 +23,7 @@ import pytest
 import elasticjoint as ej
 from elasticjoint.errors import ElasticJointError, LogError, LogFormatError, ParameterError
 from elasticjoint.monitors import EnergyResidual
-from elasticjoint.result import (
+from elasticjoint.simulation.result import (
     HEADER_KEY,
     STATE_COLUMNS,
     SimulationResult,

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.robot: the 3R elbow against closed forms derived by hand.
+"""Tests of elasticjoint.model.robot: the 3R elbow against closed forms derived by hand.
 
 The closed forms below do not use Pinocchio. The elbow (report Table 1,
 PARAMETERS.md): joint 1 about the vertical z axis, joints 2 and 3 about
@@ -37,14 +37,8 @@ import pytest
 import yourdfpy
 
 import elasticjoint
-from elasticjoint import (
-    ElasticJointError,
-    ElasticRobot,
-    ModelError,
-    ParameterError,
-    State,
-    simulate,
-)
+from elasticjoint import ElasticJointError, ElasticRobot, ParameterError, State, simulate
+from elasticjoint.errors import ModelError
 
 # ---------------------------------------------------------------- closed forms
 G0 = 9.81

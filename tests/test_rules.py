@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.monitors.rules: detection rules over several signals (any of, all of).
+"""Tests of elasticjoint.detection.rules: detection rules over several signals (any of, all of).
 
 Synthetic signals check the semantics and the online / offline agreement; the
 ideal run (shared, tests/_runs.py) checks the report's claim and its remedy:
@@ -13,8 +13,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from elasticjoint import MeasurementError, ParameterError
-from elasticjoint.monitors import (
+from elasticjoint import ParameterError
+from elasticjoint.detection.rules import (
     AllOf,
     AnyOf,
     RuleDetector,
@@ -26,6 +26,7 @@ from elasticjoint.monitors import (
     expand_signals,
     momentum_rule,
 )
+from elasticjoint.errors import MeasurementError
 
 try:
     from _runs import ideal_run

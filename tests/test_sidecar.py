@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.sidecar: round trip, defaults, every error case, and
+"""Tests of elasticjoint.model.sidecar: round trip, defaults, every error case, and
 the bundled sidecars against their URDFs."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from elasticjoint.catalog import available_robots, describe_robot
 from elasticjoint.errors import ModelError, ParameterError
-from elasticjoint.sidecar import (
+from elasticjoint.model.catalog import available_robots, describe_robot
+from elasticjoint.model.sidecar import (
     DEFAULT_COULOMB_VELOCITY,
     PARAMETER_NAMES,
     JointElasticParameters,

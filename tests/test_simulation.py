@@ -10,17 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from elasticjoint import (
-    Measurement,
-    Monitor,
-    ParameterError,
-    SemiImplicitEuler,
-    SensorModel,
-    SimulationError,
-    SimulationResult,
-    simulate,
-)
-from elasticjoint.simulation import check_rates
+from elasticjoint import Measurement, ParameterError, SensorModel, SimulationResult, simulate
+from elasticjoint._checks import check_rates
+from elasticjoint.errors import SimulationError
+from elasticjoint.monitors.base import Monitor
+from elasticjoint.simulation.integrator import SemiImplicitEuler
 
 Q_START = np.array([math.pi / 2, -0.8230, 1.9823])  # PARAMETERS.md start point
 GROUPS = ("q", "dq", "theta", "dtheta", "tau_m", "tau_J", "tau_ext")
@@ -410,7 +404,7 @@ def test_bad_sensor_model():
 def test_an_external_torque_that_uses_the_velocity_is_given_it(elbow):
     # -c dq as an external torque called with (t, q, dq) is the plant's own viscous link friction c:
     # the semi-implicit step evaluates both at the velocity at the start of each plant step
-    from elasticjoint.friction import ViscousFriction
+    from elasticjoint.model.friction import ViscousFriction
 
     c = np.array([0.5, 1.0, 0.3])
 

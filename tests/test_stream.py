@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from elasticjoint import ElasticRobot, Measurement
-from elasticjoint.friction import CoulombViscousFriction
+from elasticjoint.model.friction import CoulombViscousFriction
 from elasticjoint.monitors import MomentumResidual
 from elasticjoint.monitors.stream import LinkMomentumStream
 

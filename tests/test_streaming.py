@@ -9,8 +9,8 @@ import pytest
 
 import elasticjoint as ej
 from elasticjoint import ParameterError
-from elasticjoint.result import open_log
-from elasticjoint.simulation import RunSpec, simulate_runs
+from elasticjoint.simulation.loop import RunSpec, simulate_runs
+from elasticjoint.simulation.result import open_log
 from elasticjoint.trajectories import joint_trajectory
 
 Q0 = np.array([1.57, -0.82, 1.98])

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.thresholds: block maxima, the Gumbel return level against its closed form, the rules."""
+"""Tests of elasticjoint.detection.thresholds: block maxima, the Gumbel return level against its closed form, the rules."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from elasticjoint.detection.thresholds import block_maxima, fit_threshold
 from elasticjoint.errors import CalibrationError
-from elasticjoint.thresholds import block_maxima, fit_threshold
 
 
 def test_block_maxima_keep_whole_windows_inside_segments():

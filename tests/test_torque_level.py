@@ -9,8 +9,8 @@ import pinocchio as pin
 import pytest
 
 from elasticjoint.errors import MeasurementError, ParameterError
+from elasticjoint.measurement import Measurement
 from elasticjoint.monitors import MomentumResidual, TorqueLevel
-from elasticjoint.sensors import Measurement
 
 T = 1e-3
 

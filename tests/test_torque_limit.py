@@ -9,7 +9,7 @@ import pytest
 
 import elasticjoint as ej
 from elasticjoint import ParameterError
-from elasticjoint.simulation import simulate_batch
+from elasticjoint.simulation.loop import simulate_batch
 
 Q_START = np.array([math.pi / 2, -0.8230, 1.9823])
 PUSH = np.array([0.0, 200.0, -5.0])  # joint 2 far above the elbow's 80 Nm effort limit

@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.urdf_checks: each kind of broken URDF is refused with an error naming
+"""Tests of elasticjoint.model.urdf_checks: each kind of broken URDF is refused with an error naming
 the element, at load time; the bundled robots pass."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import pinocchio as pin
 import pytest
 
 from elasticjoint import ElasticRobot, load_robot
-from elasticjoint.catalog import available_robots, describe_robot
 from elasticjoint.errors import ModelError, ParameterError
-from elasticjoint.urdf_checks import check_urdf, joint_limits, require_limits
+from elasticjoint.model.catalog import available_robots, describe_robot
+from elasticjoint.model.urdf_checks import check_urdf, joint_limits, require_limits
 
 SOLID = '<inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.01"/>'
 LIMIT = '<limit lower="-3" upper="3" effort="50" velocity="5"/>'

@@ -19,8 +19,9 @@ import pandas as pd
 import pytest
 import umsgpack
 
-from elasticjoint import LogFormatError, ParameterError, load_robot, simulate, viz
+from elasticjoint import ParameterError, load_robot, simulate, viz
 from elasticjoint.cli import main as cli_main
+from elasticjoint.errors import LogFormatError
 from elasticjoint.experiments import SCENARIOS, run_scenario
 from elasticjoint.monitors import EnergyResidual
 

@@ -1,7 +1,7 @@
 """Human-body contacts as compliant bodies, the reactions they call for, and their classification.
 
 The collision event pipeline after identification: the struck body pushes
-back (:mod:`~elasticjoint.bodies.contact`, with the ISO/TS 15066 body model
+back (:mod:`~elasticjoint.bodies.body_contact`, with the ISO/TS 15066 body model
 of :mod:`~elasticjoint.bodies.regions` and the shapes of
 :mod:`~elasticjoint.bodies.obstacle`), the robot reacts
 (:mod:`~elasticjoint.bodies.reactions`), the event is classified
@@ -10,7 +10,7 @@ of :mod:`~elasticjoint.bodies.regions` and the shapes of
 
 from __future__ import annotations
 
-from .contact import BodyContact, ContactLog, ContactStats, collision_model
+from .body_contact import BodyContact, ContactLog, ContactStats, collision_model
 from .obstacle import Box, Capsule, Obstacle, Sphere
 from .regions import BODY_REGIONS, CONTACT_KINDS, BodyRegion, body_region, load_regions
 

@@ -37,9 +37,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..detection.isolation import isolate_series
 from ..errors import ParameterError
-from ..monitors.momentum import isolate_series
-from ..robot import ElasticRobot
+from ..model.robot import ElasticRobot
 from .regions import BodyRegion, body_region
 
 __all__ = [

@@ -1,7 +1,7 @@
 """Collision reactions inside the control loop: phases 6 and 7 of the collision event pipeline.
 
-:class:`ReactionController` wraps the task's :class:`~elasticjoint.control.MotorPDController`
-and owns a :class:`~elasticjoint.monitors.momentum.MomentumResidual` that it
+:class:`ReactionController` wraps the task's :class:`~elasticjoint.simulation.control.MotorPDController`
+and owns a :class:`~elasticjoint.monitors.momentum_residual.MomentumResidual` that it
 updates itself, at every control instant, from the measurement it receives
 and the torque it commanded over the period that just ended. The first
 sample with some ``|r_j| > eps_j`` is the detection; the command of that
@@ -42,11 +42,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..control import MotorPDController
+from ..detection.isolation import isolate
 from ..errors import ParameterError
-from ..monitors.momentum import MomentumResidual
-from ..robot import ElasticRobot
-from ..sensors import Measurement
+from ..measurement import Measurement
+from ..model.robot import ElasticRobot
+from ..monitors.momentum_residual import MomentumResidual
+from ..simulation.control import MotorPDController
 
 __all__ = ["REACTIONS", "STATES", "AFTER", "ReactionController", "ReactionEvent", "ReactionLog"]
 
@@ -197,7 +198,7 @@ class ReactionController:
         return cmd
 
     def _detect(self, k: int, t: float, m: Measurement, r: np.ndarray) -> None:
-        isolated = self.residual.isolate(r)
+        isolated = isolate(r, self.residual.thresholds)
         if self.reaction == "none":
             self.events.append(ReactionEvent(t, None, isolated))
             return

@@ -27,14 +27,17 @@ from typing import Any
 
 import numpy as np
 
-from ..control import ControlGains, MotorPDController
 from ..errors import ParameterError
-from ..experiments.gains import motor_pd_gains
-from ..robot import ElasticRobot, load_robot
-from ..simulation import RunSpec, SimulationResult, simulate_runs
-from ..trajectories import CartesianWaypointPath, ReportPath, cartesian_trajectory, report_joint_trajectory
+from ..model.loading import load_robot
+from ..model.robot import ElasticRobot
+from ..simulation.control import ControlGains, MotorPDController
+from ..simulation.gains import motor_pd_gains
+from ..simulation.loop import RunSpec, simulate_runs
+from ..simulation.result import SimulationResult
+from ..trajectories.cartesian import CartesianWaypointPath, cartesian_trajectory
+from ..trajectories.report import ReportPath, report_joint_trajectory
+from .body_contact import BodyContact, ContactLog
 from .classification import Classification, ClassificationRules, classify_run
-from .contact import BodyContact, ContactLog
 from .obstacle import Box, Capsule, Obstacle, Sphere
 from .reactions import REACTIONS, ReactionController, ReactionLog
 
@@ -59,13 +62,13 @@ class BodyScenario:
     Attributes:
         name: its key.
         title: one line for plots.
-        robot: a catalogue name (:func:`~elasticjoint.robot.load_robot`).
+        robot: a catalogue name (:func:`~elasticjoint.model.loading.load_robot`).
         duration: simulated time [s].
         body: the struck body (it has a body region).
         objects: other obstacles (a table).
         waypoints: ``(points (m, 3) [m], times (m,) [s])`` of the tool tip, or None for the report's path.
         q_init: a configuration near the path's start (for its inverse kinematics).
-        bandwidth: the motor PD's bandwidth [rad/s] (:func:`~elasticjoint.experiments.gains.motor_pd_gains`),
+        bandwidth: the motor PD's bandwidth [rad/s] (:func:`~elasticjoint.simulation.gains.motor_pd_gains`),
             or None for the report's gains (150 Nm/rad, 50 Nms/rad).
         thresholds: the momentum residual's ``eps_j`` [Nm].
         plant_step: [s].

@@ -7,19 +7,18 @@ cluster -> calibrated thresholds -> evaluation -> figures and report:
   random motions and contacts (:mod:`~elasticjoint.campaigns.surfaces`: points
   on the URDF's collision geometry), collision-free twins.
 * :mod:`~elasticjoint.campaigns.detectors`: the detectors compared.
-* :mod:`~elasticjoint.campaigns.calibration`: thresholds for a target rate of
+* :mod:`~elasticjoint.campaigns.threshold_calibration`: thresholds for a target rate of
   false alarms per hour by extreme-value statistics.
 * :mod:`~elasticjoint.campaigns.evaluation`: detection, delay, false alarms,
   isolation, identification, ROC.
 * :mod:`~elasticjoint.campaigns.runner`: :func:`run_campaign`, chunks through
   the batch engine on ``dask.distributed`` (imported only when a cluster is used).
-* :mod:`~elasticjoint.campaigns.report`: figures and Markdown;
-  :mod:`~elasticjoint.campaigns.docs`: ``docs/CAMPAIGNS.md``.
+* :mod:`~elasticjoint.campaigns.outputs`: figures and Markdown;
+  :mod:`~elasticjoint.reproduction.campaigns`: ``docs/CAMPAIGNS.md``.
 """
 
 from __future__ import annotations
 
-from .calibration import Calibration, DetectorCalibration, calibrate, cluster_size, load_calibration
 from .detectors import LEAVES, Detector, component_matrix, component_names, parse_detector
 from .evaluation import COLUMNS, roc, summarize
 from .generator import (
@@ -33,6 +32,7 @@ from .generator import (
 )
 from .runner import CampaignResult, chunks, open_client, read_runs, run_campaign, simulate_chunk
 from .surfaces import LinkSurfaces, SurfacePoint
+from .threshold_calibration import Calibration, DetectorCalibration, calibrate, cluster_size, load_calibration
 
 __all__ = [
     "CampaignConfig",

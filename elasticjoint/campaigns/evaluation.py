@@ -7,12 +7,12 @@ only, :func:`contact_run_rows`), per detector and contact:
   exceeds 1 at a sample in ``(start, end + detect_after]``; ``delay``: the first such
   sample minus ``start`` [s] (NaN if missed); ``peak``: the largest ``z`` there
   (the contact is detected at threshold scale ``s`` when ``peak > s``).
-* ``isolated_joint``: for a detector with a momentum leaf, :func:`~elasticjoint.monitors.momentum.isolate`
+* ``isolated_joint``: for a detector with a momentum leaf, :func:`~elasticjoint.detection.isolation.isolate`
   on that leaf at the sample where its ``z`` peaks; ``isolation_correct``:
   whether it names the joint that moves the struck link.
 * ``identification_error``: the mean relative error ``|F_hat - F| / |F|`` of the
   force identified at the (known) contact point from the leaf's residual,
-  :func:`~elasticjoint.identification.contact_force`, once the residual has
+  :func:`~elasticjoint.detection.identification.contact_force`, once the residual has
   settled (from ``start + 5 / K_I`` to ``end``, every 10 ms; NaN for a
   contact shorter than that).
 * ``false_alarms``: windows of ``w`` seconds outside the contacts and their
@@ -35,9 +35,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from ..monitors.momentum import isolate
-from ..robot import ElasticRobot
-from ..thresholds import window_maxima
+from ..detection.isolation import isolate
+from ..detection.thresholds import window_maxima
+from ..model.robot import ElasticRobot
 from .detectors import RESIDUAL_OF, Detector, component_matrix, parse_detector
 from .generator import CampaignConfig, ContactDraw, RunDraw
 

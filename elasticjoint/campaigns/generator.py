@@ -25,12 +25,15 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..contacts import ContactSchedule, PointForce
 from ..errors import ParameterError
-from ..experiments import SCENARIOS, MomentumSettings, Scenario
+from ..experiments.presets import SCENARIOS
+from ..experiments.scenario import MomentumSettings, Scenario
+from ..model.loading import load_robot
+from ..model.robot import ElasticRobot
 from ..monitors.torque_level import TorqueLevel
-from ..robot import ElasticRobot, load_robot
-from ..trajectories import joint_trajectory, report_joint_trajectory
+from ..simulation.point_forces import ContactSchedule, PointForce
+from ..trajectories.joint import joint_trajectory
+from ..trajectories.report import report_joint_trajectory
 from .detectors import LEVEL_SIGNAL
 from .surfaces import LinkSurfaces
 
@@ -59,11 +62,11 @@ class CampaignConfig:
     """What a campaign draws and simulates (plain data: it travels to the workers).
 
     Attributes:
-        robot: a robot name for :func:`~elasticjoint.robot.load_robot`.
+        robot: a robot name for :func:`~elasticjoint.model.loading.load_robot`.
         case: the report's case whose sensors, friction, controller and monitor
             settings the runs take (:data:`~elasticjoint.experiments.SCENARIOS`);
             a robot other than the 3R takes its sidecar's friction, the
-            :func:`~elasticjoint.experiments.motor_pd_gains` controller and the
+            :func:`~elasticjoint.simulation.motor_pd_gains` controller and the
             case's sensors and monitors.
         runs: number of motions. With ``contacts="random"`` each gives a run
             with contacts and its collision-free twin (2 ``runs`` simulations);
@@ -209,7 +212,7 @@ class ContactDraw:
     end: float
 
     def point_force(self) -> PointForce:
-        """The :class:`~elasticjoint.contacts.PointForce` the plant feels."""
+        """The :class:`~elasticjoint.simulation.point_forces.PointForce` the plant feels."""
         return PointForce(
             self.link, self.force, self.start, self.end, offset=self.offset,
             profile="ramp" if self.profile == "ramp" else "constant", label=self.label,

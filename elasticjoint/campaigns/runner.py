@@ -6,7 +6,7 @@ one :func:`~elasticjoint.simulation.simulate_runs` batch, one Dask task):
 1. the collision-free runs (the twins, or every run with ``contacts="none"``):
    each chunk returns the window peaks of every residual component, saved as
    ``DIR/.campaign/free-NNNNN.npz``; from all of them the thresholds are
-   calibrated (:func:`~elasticjoint.campaigns.calibration.calibrate`), or read
+   calibrated (:func:`~elasticjoint.campaigns.threshold_calibration.calibrate`), or read
    from an earlier campaign's ``calibration.json``;
 2. the runs with contacts, evaluated on the workers at those thresholds: each
    chunk's rows are written as ``DIR/runs.parquet/contact-NNNNN.parquet`` as
@@ -40,14 +40,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..detection.thresholds import window_maxima
 from ..errors import CalibrationError, ParameterError
-from ..experiments import prepare_run
-from ..simulation import simulate_runs
-from ..thresholds import window_maxima
-from .calibration import Calibration, calibrate, check_runs, load_calibration
+from ..experiments.run import prepare_run
+from ..simulation.loop import simulate_runs
 from .detectors import component_matrix, parse_detector
 from .evaluation import COLUMNS, contact_run_rows, free_run_rows
 from .generator import CampaignConfig, base_scenario, campaign_robot, draw_run, run_scenario_of, torque_level
+from .threshold_calibration import Calibration, calibrate, check_runs, load_calibration
 
 __all__ = ["CampaignResult", "run_campaign", "simulate_chunk", "chunks", "open_client", "read_runs"]
 
@@ -384,7 +384,7 @@ def run_campaign(
     _atomic_write(out / "calibration.json", cal.write)
     result = CampaignResult(config, out, cal, rows, simulated, time.perf_counter() - t_start, sim_wall, nworkers)
     if report:
-        from .report import write_report
+        from .outputs import write_report
 
         write_report(result)
     return result

@@ -7,7 +7,7 @@ joint is split into surface patches with their areas: the faces of a box, the
 side and caps of a cylinder, the triangles of a mesh, a sphere. A draw picks
 a link, then a patch by area, then a point uniformly on it, and returns the
 point and its outward normal in the axes of the link's frame (the frame a
-:class:`~elasticjoint.contacts.PointForce` is given in).
+:class:`~elasticjoint.simulation.point_forces.PointForce` is given in).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
-from ..robot import ElasticRobot
+from ..model.robot import ElasticRobot
 
 __all__ = ["SurfacePoint", "LinkSurfaces"]
 
@@ -131,7 +131,7 @@ class LinkSurfaces:
     """The collision surfaces of a robot's moving links, by link frame.
 
     Args:
-        robot: a robot loaded from a URDF (:func:`~elasticjoint.robot.load_robot`).
+        robot: a robot loaded from a URDF (:func:`~elasticjoint.model.loading.load_robot`).
 
     Raises:
         ModelError: the robot has no URDF, its collision geometry cannot be

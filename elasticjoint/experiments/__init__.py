@@ -4,21 +4,21 @@ The data flows scenario -> run spec -> simulation -> log -> summaries:
 
 * :mod:`~elasticjoint.experiments.scenario`: :class:`Scenario` and its settings.
 * :mod:`~elasticjoint.experiments.presets`: the report's cases, :data:`SCENARIOS`.
-* :mod:`~elasticjoint.experiments.gains`: :func:`motor_pd_gains` for any robot.
+* :mod:`~elasticjoint.simulation.gains`: :func:`motor_pd_gains` for any robot.
 * :mod:`~elasticjoint.experiments.run`: :func:`run_scenario`, :func:`run_scenarios`
   (one :func:`~elasticjoint.simulation.simulate_runs` call for a list),
   :func:`run_study`.
 * :mod:`~elasticjoint.experiments.columns`: the log's extra columns.
-* :mod:`~elasticjoint.experiments.result`: :class:`ScenarioRun` and its typed summaries.
+* :mod:`~elasticjoint.experiments.scenario_run`: :class:`ScenarioRun` and its typed summaries.
 * :mod:`~elasticjoint.experiments.evaluation` and
   :mod:`~elasticjoint.experiments.momentum_evaluation`: reading a log.
 """
 
 from __future__ import annotations
 
+from ..simulation.gains import motor_pd_gains
 from .columns import add_log_columns, add_momentum_columns
 from .evaluation import quiet_mask, quiet_sigma, summarize_contacts, summarize_phases, summarize_signal
-from .gains import motor_pd_gains
 from .momentum_evaluation import momentum_quiet_mask, summarize_momentum
 from .presets import (
     CASE_GROUPS,
@@ -29,7 +29,6 @@ from .presets import (
     SCENARIOS,
     expand_cases,
 )
-from .result import ContactSummary, MomentumSummary, PhaseSummary, ScenarioRun
 from .run import (
     PreparedRun,
     build_momentum_monitors,
@@ -42,6 +41,7 @@ from .run import (
     run_study,
 )
 from .scenario import PHASES, MomentumSettings, MonitorSettings, Phase, Scenario
+from .scenario_run import ContactSummary, MomentumSummary, PhaseSummary, ScenarioRun
 
 __all__ = [
     "Phase",

@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..contacts import BoundSchedule, contact_force_series, contact_labels
-from ..monitors.momentum import isolate_series
-from ..result import SimulationResult
-from ..robot import ElasticRobot
+from ..detection.isolation import isolate_series
+from ..model.robot import ElasticRobot
+from ..simulation.point_forces import BoundSchedule, contact_force_series, contact_labels
+from ..simulation.result import SimulationResult
 from .scenario import MomentumSettings
 
 __all__ = ["add_log_columns", "add_momentum_columns"]
@@ -81,7 +81,7 @@ def add_momentum_columns(result: SimulationResult, robot: ElasticRobot, settings
     """Add the momentum detector's columns to a log that has the momentum residual ``r``.
 
     Columns ``collision_momentum`` (some ``|r_j| > eps_j``), ``isolated_link``
-    (:func:`~elasticjoint.monitors.momentum.isolate`, 0 where none) and
+    (:func:`~elasticjoint.detection.isolation.isolate`, 0 where none) and
     ``F_hat_x, F_hat_y, F_hat_z``, the force identified at the tool tip,
     ``(J_tip^T)^+ r`` [N], wherever a collision is detected (the tool-tip
     hypothesis, wrong for a contact elsewhere), NaN elsewhere (an empty field in the CSV).
@@ -94,7 +94,7 @@ def add_momentum_columns(result: SimulationResult, robot: ElasticRobot, settings
     Returns:
         ``F_hat`` (N, 3) [N].
     """
-    from ..identification import contact_forces
+    from ..detection.identification import contact_forces
 
     r = result.signals["r"]
     eps = settings.threshold_array(robot.n)

@@ -1,6 +1,6 @@
 """Reading a run's log: the energy residual phase by phase and contact by contact, and its quiet level.
 
-Evaluation only reads a log (:class:`~elasticjoint.result.SimulationResult`)
+Evaluation only reads a log (:class:`~elasticjoint.simulation.result.SimulationResult`)
 and the scenario that produced it; it never reaches back into the simulation.
 A sample is *quiet* when no contact acts and none ended within the settling
 time ``5 / k_sigma`` before it; ``|sigma| > threshold`` on a quiet sample is a
@@ -15,10 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from ..contacts import ContactSchedule, PointForce, contact_labels
-from ..result import SimulationResult
-from .result import ContactSummary, PhaseSummary
+from ..simulation.point_forces import ContactSchedule, PointForce, contact_labels
+from ..simulation.result import SimulationResult
 from .scenario import Scenario
+from .scenario_run import ContactSummary, PhaseSummary
 
 __all__ = ["quiet_mask", "summarize_signal", "summarize_phases", "summarize_contacts", "quiet_sigma"]
 
@@ -69,7 +69,7 @@ def summarize_phases(t: np.ndarray, sigma: np.ndarray, s: Scenario) -> dict[str,
         s: the scenario (phases, contacts, monitor settings).
 
     Returns:
-        :class:`~elasticjoint.experiments.result.PhaseSummary` by phase letter
+        :class:`~elasticjoint.experiments.scenario_run.PhaseSummary` by phase letter
         (empty for a scenario without phases).
     """
     threshold = s.monitor.threshold
@@ -130,7 +130,7 @@ def summarize_contacts(
         signal: the energy residual's column.
 
     Returns:
-        One :class:`~elasticjoint.experiments.result.ContactSummary` per contact,
+        One :class:`~elasticjoint.experiments.scenario_run.ContactSummary` per contact,
         in schedule order.
     """
     schedule = _schedule(contacts)

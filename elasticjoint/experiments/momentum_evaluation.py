@@ -3,7 +3,7 @@
 Detection of a contact: some ``|r_j| > eps_j`` while it acts or within
 ``window_factor / K_I`` after it ends. False positives: the time with some
 ``|r_j| > eps_j`` outside contacts and those windows. The isolated link of a
-contact is the most frequent :func:`~elasticjoint.monitors.momentum.isolate`
+contact is the most frequent :func:`~elasticjoint.detection.isolation.isolate`
 answer over its detected samples while it acts. Identification compares the
 tool-tip force ``F_hat`` with the true force over the settled part of each
 contact; location finds the point along the isolated link.
@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..contacts import PointForce, contact_labels
-from ..monitors import find_events
-from ..monitors.momentum import isolate_series
-from ..result import SimulationResult
-from ..robot import ElasticRobot
-from .result import MAX_EVENTS_LISTED, MomentumSummary
+from ..detection.events import find_events
+from ..detection.isolation import isolate_series
+from ..model.robot import ElasticRobot
+from ..simulation.point_forces import PointForce, contact_labels
+from ..simulation.result import SimulationResult
 from .scenario import Scenario
+from .scenario_run import MAX_EVENTS_LISTED, MomentumSummary
 
 __all__ = ["momentum_quiet_mask", "summarize_momentum", "IDENTIFICATION_TOLERANCE", "LOCATION_SAMPLES"]
 
@@ -102,7 +102,7 @@ def _identification(
     result: SimulationResult, s: Scenario, robot: ElasticRobot, f_hat: np.ndarray
 ) -> dict[str, dict[str, Any]]:
     """Per contact with identified samples: F_hat (tool-tip hypothesis) against the true force."""
-    from ..identification import force_errors
+    from ..detection.identification import force_errors
 
     mm = s.monitor.momentum
     tip = mm.tip_frame or robot.tip_frame
@@ -152,7 +152,7 @@ def _location(
     result: SimulationResult, s: Scenario, robot: ElasticRobot, detections: dict[str, dict[str, Any]]
 ) -> dict[str, dict[str, Any]]:
     """Per contact: the point along the isolated link, with the force's direction known, and with it unknown."""
-    from ..identification import locate_contact
+    from ..detection.identification import locate_contact
 
     mm = s.monitor.momentum
     t = result.t
@@ -216,7 +216,7 @@ def summarize_momentum(
     tool-tip force ``F_hat`` with the true force over the settled part of each
     contact (``5 / K_I`` after its start to its end).
     """
-    from ..monitors.rules import any_of, detect, energy_rule, momentum_rule
+    from ..detection.rules import any_of, detect, energy_rule, momentum_rule
 
     mm = s.monitor.momentum
     t = result.t

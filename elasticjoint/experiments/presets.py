@@ -7,8 +7,8 @@ from collections.abc import Iterable
 import numpy as np
 
 from ..errors import ParameterError
-from ..robot import State
-from ..sensors import OriginalModelNoise, SensorModel
+from ..model.robot import State
+from ..simulation.sensors import OriginalModelNoise, SensorModel
 from .scenario import MonitorSettings, Scenario
 
 __all__ = [

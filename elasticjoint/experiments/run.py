@@ -1,7 +1,7 @@
 """The one runner: a :class:`~elasticjoint.experiments.scenario.Scenario` becomes a
 :class:`~elasticjoint.simulation.RunSpec`, a list of them runs through one
 :func:`~elasticjoint.simulation.simulate_runs` call, and each log is enriched
-and summarised into a :class:`~elasticjoint.experiments.result.ScenarioRun`.
+and summarised into a :class:`~elasticjoint.experiments.scenario_run.ScenarioRun`.
 
 * :func:`prepare_run`: the plant (the scenario's robot with its motor
   friction), the desired trajectory, the controller, the monitors, the bound
@@ -23,24 +23,28 @@ from typing import Any
 
 import numpy as np
 
-from ..contacts import BoundSchedule, ContactSchedule, PointForce
-from ..control import ControlGains, MotorPDController
+from .._checks import check_rates
+from ..detection.events import find_events
 from ..errors import ParameterError
-from ..friction import ViscousFriction
-from ..monitors import EnergyResidual, find_events
-from ..monitors.momentum import MOMENTUM_VARIANTS, MomentumResidual
-from ..result import SimulationResult
-from ..robot import ElasticRobot, State, load_robot
-from ..sensors import SensorModel
-from ..simulation import RunSpec, check_rates, simulate_runs
-from ..trajectories import joint_limit_violations, report_joint_trajectory
+from ..model.friction import ViscousFriction
+from ..model.loading import load_robot
+from ..model.robot import ElasticRobot, State
+from ..monitors.energy_residual import EnergyResidual
+from ..monitors.momentum_residual import MOMENTUM_VARIANTS, MomentumResidual
+from ..simulation.control import ControlGains, MotorPDController
+from ..simulation.gains import motor_pd_gains
+from ..simulation.loop import RunSpec, simulate_runs
+from ..simulation.point_forces import BoundSchedule, ContactSchedule, PointForce
+from ..simulation.result import SimulationResult
+from ..simulation.sensors import SensorModel
+from ..trajectories.joint import joint_limit_violations
+from ..trajectories.report import report_joint_trajectory
 from .columns import add_log_columns, add_momentum_columns
 from .evaluation import summarize_contacts, summarize_phases, summarize_signal
-from .gains import motor_pd_gains
 from .momentum_evaluation import summarize_momentum
 from .presets import SCENARIOS, expand_cases
-from .result import ScenarioRun
 from .scenario import MomentumSettings, MonitorSettings, Scenario
+from .scenario_run import ScenarioRun
 
 __all__ = [
     "PreparedRun",
@@ -358,7 +362,7 @@ def run_study(
             :func:`~elasticjoint.trajectories.cartesian_trajectory` (grid from
             t = 0; its step is the control period, its span the duration).
         contacts: point forces on any link or frame of ``robot``.
-        gains: default :func:`~elasticjoint.experiments.gains.motor_pd_gains` at ``trajectory.q[0]``.
+        gains: default :func:`~elasticjoint.simulation.gains.motor_pd_gains` at ``trajectory.q[0]``.
         feedforward: ``"gravity"`` (eq. 22) or ``"full"``.
         monitor_gain: ``k_sigma`` [1/s].
         monitor_friction: ``"plant"`` (the robot's motor friction), None (no
@@ -374,7 +378,7 @@ def run_study(
     Returns:
         The :class:`ScenarioRun`: the log with ``sigma`` and the columns of
         :func:`~elasticjoint.experiments.columns.add_log_columns`, the events, one
-        :class:`~elasticjoint.experiments.result.ContactSummary` per contact.
+        :class:`~elasticjoint.experiments.scenario_run.ContactSummary` per contact.
     """
     t = np.asarray(trajectory.t, dtype=float)
     if t.size < 2 or abs(t[0]) > 1e-12:

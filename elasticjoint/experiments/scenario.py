@@ -1,7 +1,7 @@
 """An experiment as data: what a run needs, from the robot to the monitors' thresholds.
 
 A :class:`Scenario` names the robot (a catalogue name for
-:func:`~elasticjoint.robot.load_robot`, or an :class:`~elasticjoint.robot.ElasticRobot`),
+:func:`~elasticjoint.model.loading.load_robot`, or an :class:`~elasticjoint.model.robot.ElasticRobot`),
 the desired trajectory (None: the report's path of eqs. 15-17 on the 3R elbow),
 the contacts, the sensors, the plant's motor friction, the controller settings
 (gains, feedforward), the monitors' settings (:class:`MonitorSettings`, with
@@ -19,11 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from ..contacts import ContactSchedule, report_contacts
-from ..control import ControlGains
 from ..errors import ParameterError
-from ..robot import ElasticRobot, State
-from ..sensors import SensorModel
+from ..model.robot import ElasticRobot, State
+from ..simulation.control import ControlGains
+from ..simulation.point_forces import ContactSchedule, report_contacts
+from ..simulation.sensors import SensorModel
 
 __all__ = ["Phase", "PHASES", "MomentumSettings", "MonitorSettings", "Scenario", "DEFAULT_ROBOT"]
 
@@ -138,8 +138,8 @@ class MonitorSettings:
         threshold: ``eps_sigma`` [W] (report: 2).
         friction: the monitor's motor friction: ``"plant"`` (the plant's own,
             exact), None (no friction term, eq. 26), a viscous coefficient
-            [Nms/rad] (a wrong one, say) or a :class:`~elasticjoint.friction.FrictionModel`.
-        friction_sign: ``"physical"`` or ``"report"`` (see :mod:`elasticjoint.monitors.energy`).
+            [Nms/rad] (a wrong one, say) or a :class:`~elasticjoint.model.friction.FrictionModel`.
+        friction_sign: ``"physical"`` or ``"report"`` (see :mod:`elasticjoint.monitors.energy_residual`).
         elastic_energy: ``"encoders"`` or ``"torque"``.
         variants: further residuals logged beside ``sigma``, as (column name,
             settings changed) pairs, e.g. ``("sigma_report", {"friction_sign": "report"})``.
@@ -174,17 +174,17 @@ class Scenario:
         control_period: controller and monitor period [s].
         plant_friction: the plant's motor friction: a viscous coefficient ``D_v``
             [Nms/rad] (0: none), None (none), ``"robot"`` (the robot's own model,
-            from its sidecar) or a :class:`~elasticjoint.friction.FrictionModel`.
+            from its sidecar) or a :class:`~elasticjoint.model.friction.FrictionModel`.
         sensors: the measurement model.
         monitor: :class:`MonitorSettings`.
-        gains: :class:`~elasticjoint.control.ControlGains`, or None for
-            :func:`~elasticjoint.experiments.gains.motor_pd_gains` at the
+        gains: :class:`~elasticjoint.simulation.control.ControlGains`, or None for
+            :func:`~elasticjoint.simulation.gains.motor_pd_gains` at the
             trajectory's start (20 rad/s).
         feedforward: ``"gravity"`` (eq. 22) or ``"full"``.
         contacts: the contact schedule.
         phases: the phases summarised (empty for a study without phases).
-        robot: a name for :func:`~elasticjoint.robot.load_robot` or an
-            :class:`~elasticjoint.robot.ElasticRobot`.
+        robot: a name for :func:`~elasticjoint.model.loading.load_robot` or an
+            :class:`~elasticjoint.model.robot.ElasticRobot`.
         trajectory: the desired joint trajectory on the control grid from t = 0
             (e.g. :func:`~elasticjoint.trajectories.joint_trajectory` or
             :func:`~elasticjoint.trajectories.cartesian_trajectory`), or None for

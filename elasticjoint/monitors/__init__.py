@@ -1,57 +1,19 @@
-"""Collision monitors: residual signals computed sample by sample, and detectors."""
+"""Collision monitors: residual signals computed sample by sample from measurements.
 
-from .detector import Event, ThresholdDetector, find_events
-from .energy import ELASTIC_SOURCES, FRICTION_SIGNS, EnergyResidual
-from .momentum import (
-    DEFAULT_MOMENTUM_GAIN,
-    MOMENTUM_VARIANTS,
-    MomentumResidual,
-    isolate,
-    isolate_series,
-    signal_names,
-)
-from .rules import (
-    AllOf,
-    AnyOf,
-    Rule,
-    RuleDetector,
-    RuleEvent,
-    RuleResult,
-    Threshold,
-    all_of,
-    any_of,
-    detect,
-    energy_rule,
-    expand_signals,
-    momentum_rule,
-)
+* :mod:`~elasticjoint.monitors.base`: the :class:`Monitor` protocol and the sample checks.
+* :mod:`~elasticjoint.monitors.energy_residual`: the energy residual ``sigma`` (eq. 13).
+* :mod:`~elasticjoint.monitors.momentum_residual`: the link and total momentum residuals ``r``.
+* :mod:`~elasticjoint.monitors.torque_level`: the measured torque's level, for thresholds that follow it.
+* :mod:`~elasticjoint.monitors.stream`: the link momentum residual over a log, chunk by chunk.
+* :mod:`~elasticjoint.monitors.stage`: the simulation loop's monitor stage.
+"""
+
+from __future__ import annotations
+
+from .base import Monitor
+from .energy_residual import EnergyResidual
+from .momentum_residual import MOMENTUM_VARIANTS, MomentumResidual
+from .stream import LinkMomentumStream
 from .torque_level import TorqueLevel
 
-__all__ = [
-    "EnergyResidual",
-    "FRICTION_SIGNS",
-    "ELASTIC_SOURCES",
-    "Event",
-    "ThresholdDetector",
-    "find_events",
-    "MomentumResidual",
-    "TorqueLevel",
-    "MOMENTUM_VARIANTS",
-    "DEFAULT_MOMENTUM_GAIN",
-    "signal_names",
-    "isolate",
-    "isolate_series",
-    "Rule",
-    "Threshold",
-    "AnyOf",
-    "AllOf",
-    "any_of",
-    "all_of",
-    "energy_rule",
-    "momentum_rule",
-    "RuleEvent",
-    "RuleResult",
-    "RuleDetector",
-    "detect",
-    "expand_signals",
-]
+__all__ = ["Monitor", "EnergyResidual", "MomentumResidual", "MOMENTUM_VARIANTS", "TorqueLevel", "LinkMomentumStream"]

@@ -3,17 +3,33 @@
 from __future__ import annotations
 
 import math
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from ..errors import MeasurementError
-from ..sensors import Measurement
+from ..measurement import Measurement
 
-__all__ = ["check_sample", "check_batch_sample"]
+__all__ = ["Monitor", "check_sample", "check_batch_sample"]
 
 _FIELDS = ("q", "dq", "theta", "dtheta", "tau_J")
 _TIME_TYPES = (int, float, np.integer, np.floating)
 _ndarray = np.ndarray
+
+
+@runtime_checkable
+class Monitor(Protocol):
+    """A monitoring signal computed sample by sample from measurements.
+
+    ``update(t, measurement, tau_m)`` receives the measurement at ``t`` and the
+    motor torque commanded over the control period that ends at ``t``; it
+    returns the signal (a float, or an array for vector signals). ``name`` is
+    the column name under which ``simulate`` logs it.
+    """
+
+    name: str
+
+    def update(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> Any: ...
 
 
 def check_sample(t: float, measurement: Measurement, tau_m: np.ndarray, n: int, last_t: float | None) -> None:

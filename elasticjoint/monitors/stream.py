@@ -1,10 +1,10 @@
 """The link momentum residual over a chunk of samples at once: for logs of hours.
 
-:class:`~elasticjoint.monitors.momentum.MomentumResidual` (``variant="link"``)
+:class:`~elasticjoint.monitors.momentum_residual.MomentumResidual` (``variant="link"``)
 takes one sample per call, as a controller would feed it; over a log of
 millions of samples the Python overhead per call dominates. This evaluator
 computes the same discrete residual (the module docstring of
-:mod:`~elasticjoint.monitors.momentum`)::
+:mod:`~elasticjoint.monitors.momentum_residual`)::
 
     u_k = (p_k - p_(k-1)) - T_k/2 (h_(k-1) + h_k),     r_k = a_k r_(k-1) + (1 - a_k) u_k / T_k
 
@@ -30,8 +30,8 @@ import pinocchio as pin
 from scipy.signal import lfilter
 
 from ..errors import MeasurementError
-from ..robot import ElasticRobot
-from .momentum import DEFAULT_MOMENTUM_GAIN, MomentumResidual
+from ..model.robot import ElasticRobot
+from .momentum_residual import DEFAULT_MOMENTUM_GAIN, MomentumResidual
 
 __all__ = ["LinkMomentumStream"]
 

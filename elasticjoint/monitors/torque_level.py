@@ -2,7 +2,7 @@
 
 Joint torque sensors whose noise is a fraction of what they read (eq. 21:
 ``tau_J,meas = tau_J (1 + gamma n)``) put into the link momentum residual
-(:class:`~elasticjoint.monitors.momentum.MomentumResidual`) a noise that
+(:class:`~elasticjoint.monitors.momentum_residual.MomentumResidual`) a noise that
 follows the torque. Its update is ``r_k = a r_(k-1) + (1 - a) e_k`` with
 ``a = exp(-K_I T)`` and ``e_k = (eps_(k-1) + eps_k) / 2`` (the trapezoid),
 ``eps_k`` the sensor's error, of variance ``sigma_k^2 = gamma^2 tau_k^2``.
@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import MeasurementError, ParameterError
-from ..sensors import Measurement
+from ..measurement import Measurement
 from .base import check_batch_sample, check_sample
 
 __all__ = ["TorqueLevel"]

@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..detection.events import mask_runs
 from ..errors import ParameterError
-from ..monitors.detector import mask_runs
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..experiments import ScenarioRun
+    from ..experiments.scenario_run import ScenarioRun
 
 __all__ = ["plot_sigma_and_momentum", "write_momentum_figure", "MARGIN"]
 
@@ -50,7 +50,7 @@ def plot_sigma_and_momentum(run: ScenarioRun, margin: float = MARGIN) -> Figure:
         from matplotlib.figure import Figure
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError("elasticjoint.plotting needs matplotlib: pip install matplotlib") from exc
-    from ..monitors.momentum import isolate_series
+    from ..detection.isolation import isolate_series
 
     res = run.result
     if "r" not in res.signals:

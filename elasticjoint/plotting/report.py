@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..sensors import OriginalModelNoise
+from ..simulation.sensors import OriginalModelNoise
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ..experiments import ScenarioRun
+    from ..experiments.scenario_run import ScenarioRun
 
 __all__ = [
     "FIGURE_FILES",
@@ -161,7 +161,7 @@ def plot_overview(run: ScenarioRun, number: int | None = None) -> Figure:
 def measurements(run: ScenarioRun) -> dict[str, np.ndarray]:
     """What the sensors reported at each logged sample: q, dq, theta, dtheta, tau_J (N, n).
 
-    The run's :class:`~elasticjoint.sensors.SensorModel` is replayed on the
+    The run's :class:`~elasticjoint.simulation.sensors.SensorModel` is replayed on the
     logged true states with a fresh reader; since ``simulate`` reads the
     sensors once per logged sample in order, this gives the same noise draws.
     """
@@ -176,14 +176,15 @@ def measurements(run: ScenarioRun) -> dict[str, np.ndarray]:
 
 def _stiffness(run: ScenarioRun) -> np.ndarray:
     """The plant's joint stiffness K_J [Nm/rad] (n,)."""
-    from ..robot import ElasticRobot, load_robot
+    from ..model.loading import load_robot
+    from ..model.robot import ElasticRobot
 
     robot = run.scenario.robot
     return (robot if isinstance(robot, ElasticRobot) else load_robot(robot)).joint_stiffness
 
 
 def _measured_tip(run: ScenarioRun) -> tuple[np.ndarray, np.ndarray]:
-    from ..robot import load_robot
+    from ..model.loading import load_robot
 
     robot = load_robot(run.result.robot_name)
     meas = measurements(run)

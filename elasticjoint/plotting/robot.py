@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ..robot import ElasticRobot
+    from ..model.robot import ElasticRobot
 
 __all__ = ["GEOMETRY_KINDS", "plot_robot", "robot_geometry"]
 

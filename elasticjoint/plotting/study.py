@@ -9,7 +9,7 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..experiments import ScenarioRun
+    from ..experiments.scenario_run import ScenarioRun
 
 __all__ = ["plot_study"]
 

@@ -19,7 +19,7 @@ from .report import _figure
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..trajectories import ReportPath
+    from ..trajectories.report import ReportPath
 
 __all__ = ["plot_ideal_trajectory"]
 
@@ -37,7 +37,7 @@ def plot_ideal_trajectory(path: ReportPath | None = None, *, dt: float = 0.01) -
     Raises:
         ParameterError: ``dt`` is not a positive number smaller than the path's pieces.
     """
-    from ..trajectories import ReportPath
+    from ..trajectories.report import ReportPath
 
     path = ReportPath() if path is None else path
     if not (np.isfinite(dt) and 0.0 < dt <= min(path.t1, path.t3 - path.t2) / 10.0):

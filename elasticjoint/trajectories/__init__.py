@@ -9,7 +9,7 @@
 
 Every joint trajectory has arrays ``t, q, dq, ddq`` (and ``d3q``, ``d4q``) on a
 uniform grid and ``sample(times)``, which is what
-:class:`~elasticjoint.control.MotorPDController` and a
+:class:`~elasticjoint.simulation.control.MotorPDController` and a
 :class:`~elasticjoint.experiments.Scenario` take; a
 :class:`SampledTrajectory` (``joint_trajectory(..., tabulate=False)``) has no
 table and is sampled where needed, for runs of hours.

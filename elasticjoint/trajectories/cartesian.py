@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ParameterError
-from ..robot import ElasticRobot
+from ..model.robot import ElasticRobot
 from .joint import PlannedTrajectory, WaypointSpline, _check_limits, _grid
 
 __all__ = ["CartesianWaypointPath", "inverse_kinematics", "cartesian_trajectory"]

@@ -8,7 +8,7 @@
 Every trajectory is a :class:`PlannedTrajectory`: arrays ``t, q, dq, ddq,
 d3q, d4q`` on a uniform grid and ``sample(times)``, like
 :class:`elasticjoint.trajectories.report.JointTrajectory`, so that
-:class:`~elasticjoint.control.MotorPDController` takes it for any ``n``.
+:class:`~elasticjoint.simulation.control.MotorPDController` takes it for any ``n``.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import check_rates
 from ..errors import ParameterError
-from ..robot import ElasticRobot
-from ..simulation import check_rates
+from ..model.robot import ElasticRobot
 
 __all__ = [
     "TIMING_LAWS",
@@ -80,7 +80,7 @@ class PlannedTrajectory:
     """A joint trajectory on a uniform time grid; arrays read-only, shape (N, n).
 
     The same fields as :class:`elasticjoint.trajectories.report.JointTrajectory`, for any
-    number of joints, so that :class:`~elasticjoint.control.MotorPDController`
+    number of joints, so that :class:`~elasticjoint.simulation.control.MotorPDController`
     takes it.
 
     Attributes:
@@ -170,7 +170,7 @@ class SampledTrajectory:
     """A joint trajectory evaluated only where it is needed: no table of the whole run.
 
     For long runs (an hour at 1 kHz is 3.6 million samples):
-    :class:`~elasticjoint.control.MotorPDController` samples it a chunk at a
+    :class:`~elasticjoint.simulation.control.MotorPDController` samples it a chunk at a
     time (``lazy = True``) and :meth:`sample` gives a :class:`PlannedTrajectory`
     at any times.
 

@@ -16,7 +16,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from elasticjoint.errors import ParameterError
+from ..errors import ParameterError
 
 __all__ = [
     "CartesianPath", "ReportPath", "JointTrajectory", "REPORT_LENGTHS",

@@ -57,7 +57,7 @@ class ReplayData:
 
 def _columns_of(source: Any) -> tuple[dict[str, np.ndarray], dict[str, Any], str]:
     """(columns, metadata, description) of a run, a result, a log path or a mapping of columns."""
-    from ..result import SimulationResult
+    from ..simulation.result import SimulationResult
 
     meta: dict[str, Any] = {}
     result = getattr(source, "result", None)
@@ -112,7 +112,7 @@ def _log_robot_name(path: Path) -> str | None:
     if suffix == ".npz":
         return _read_log(path)[1].get("robot_name") or None
     if suffix in _PARQUET_SUFFIXES:
-        from ..result import read_log_header
+        from ..simulation.result import read_log_header
 
         return _log_meta(read_log_header(path)).get("robot_name") or None
     return None
@@ -137,7 +137,7 @@ def _read_log(path: Path) -> tuple[dict[str, np.ndarray], dict[str, Any], str]:
                 raise LogFormatError(f"{str(path)!r}: its __meta__ is not JSON: {exc}", ["__meta__"]) from exc
         return cols, meta, str(path)
     if suffix in _CSV_SUFFIXES or suffix in _PARQUET_SUFFIXES:
-        from ..result import read_log_columns
+        from ..simulation.result import read_log_columns
 
         cols, header = read_log_columns(path, format="parquet" if suffix in _PARQUET_SUFFIXES else "csv")
         return dict(cols), _log_meta(header), str(path)
@@ -239,7 +239,7 @@ def _replay_data(
     else:
         known_threshold = None if threshold is None else float(threshold)
         if known_threshold is None and scenario_name:
-            from ..experiments import SCENARIOS
+            from ..experiments.presets import SCENARIOS
 
             if scenario_name in SCENARIOS:
                 known_threshold = float(SCENARIOS[scenario_name].monitor.threshold)
@@ -298,7 +298,8 @@ def _replay_data(
 
 def _resolve_robot(robot: Any, meta: Mapping[str, Any]) -> Any:
     """The ElasticRobot to draw: the one given, the one named, or the one the log names."""
-    from ..robot import ElasticRobot, load_robot
+    from ..model.loading import load_robot
+    from ..model.robot import ElasticRobot
 
     if isinstance(robot, ElasticRobot):
         return robot

@@ -244,9 +244,9 @@ def write_replay(
         run_or_result_or_path: a :class:`~elasticjoint.experiments.ScenarioRun`,
             a :class:`~elasticjoint.simulation.SimulationResult`, or the path
             of a CSV, Parquet or NPZ log written by ``elasticjoint reproduce``
-            (or :meth:`~elasticjoint.result.SimulationResult.to_parquet`).
+            (or :meth:`~elasticjoint.simulation.result.SimulationResult.to_parquet`).
         html_path: the file to write (its directory is created).
-        robot: an :class:`~elasticjoint.robot.ElasticRobot` or a robot name;
+        robot: an :class:`~elasticjoint.model.robot.ElasticRobot` or a robot name;
             default: the one the run or the Parquet/NPZ log names, else ``"elbow3r"``.
         fps: frames per simulated second of the animation (the log is
             subsampled to it; detections and force on/off times keep the

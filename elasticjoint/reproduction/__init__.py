@@ -1,0 +1,11 @@
+"""The report's experiments reproduced, and the documents generated from the runs.
+
+* :mod:`~elasticjoint.reproduction.document`: docs/REPRODUCTION.md, the report's claims beside the results.
+* :mod:`~elasticjoint.reproduction.campaigns`: docs/CAMPAIGNS.md from the documented campaigns.
+"""
+
+from __future__ import annotations
+
+from .document import render_reproduction, write_reproduction
+
+__all__ = ["render_reproduction", "write_reproduction"]
