@@ -23,7 +23,7 @@ def measure(runs: int, duration: float, workers: int, chunk: int) -> tuple[float
                          target_false_alarms_per_hour=10.0)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        res = run_campaign(cfg, d, workers=workers, progress=False, report=False)
+        res = run_campaign(cfg, d, workers=workers, progress=False, outputs=False)
         return res.throughput, time.perf_counter() - t0
 
 

@@ -47,6 +47,8 @@ MODULES = {
     "elasticjoint.monitors.momentum": "elasticjoint.monitors.momentum_residual",
     "elasticjoint.campaigns.calibration": "elasticjoint.campaigns.threshold_calibration",
     "elasticjoint.campaigns.report": "elasticjoint.campaigns.outputs",
+    "elasticjoint.trajectories.report": "elasticjoint.trajectories.report_path",
+    "elasticjoint.plotting.report": "elasticjoint.plotting.report_figures",
     "elasticjoint.campaigns.docs": "elasticjoint.reproduction.campaigns",
     "elasticjoint.bodies.contact": "elasticjoint.bodies.body_contact",
 }

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
+from ._json import json_default
 from .errors import ElasticJointError, ParameterError
 
 __all__ = ["main", "build_parser", "reproduce"]
@@ -71,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
         "campaign",
         help="Monte-Carlo campaign: random contacts, thresholds for a false-alarm rate, ROC and delays",
         description="Random runs with contacts and their collision-free twins, in chunks on a Dask cluster; "
-        "writes DIR/runs.parquet, DIR/calibration.json, DIR/roc.png, DIR/delays.png and DIR/report.md. "
+        "writes DIR/runs.parquet, DIR/calibration.json, DIR/roc.png, DIR/delays.png and DIR/summary.md. "
         "Started again with the same settings, a campaign resumes where it stopped. A cluster: start "
         "'dask scheduler' on one machine and 'dask worker tcp://HOST:8786' on each, then pass "
         "--scheduler tcp://HOST:8786.",
@@ -194,7 +195,7 @@ def _window(text: str | None) -> tuple[float, float] | None:
 
 def _log_command(args: argparse.Namespace) -> None:
     """``elasticjoint monitor`` and ``elasticjoint calibrate``."""
-    from .logs.calibration import CalibrationSettings
+    from .logs.calibration import ModelCalibrationSettings
     from .logs.monitor import InjectedContact, calibrate_log, monitor_log
     from .logs.reader import LogReader
     from .model.loading import load_robot
@@ -210,7 +211,7 @@ def _log_command(args: argparse.Namespace) -> None:
         robot = load_robot(args.robot)
     reader = LogReader(args.log, robot.n, columns=args.columns, torque_sign=args.torque_sign)
     window = _window(args.calibrate)
-    settings = CalibrationSettings(friction=not args.no_friction, payload=not args.no_payload,
+    settings = ModelCalibrationSettings(friction=not args.no_friction, payload=not args.no_payload,
                                    inertial=not args.no_inertial, stiffness=args.motor_side_positions)
     if args.command == "calibrate":
         cal = calibrate_log(reader, robot, window, settings)
@@ -304,7 +305,7 @@ def reproduce(
                     bar.update(len(done))
         if bar is not None:
             bar.close()
-    from .plotting.report import FIGURE_FILES
+    from .plotting.report_figures import FIGURE_FILES
 
     order = {stem: i for i, stem in enumerate(FIGURE_FILES)}
     written.sort(key=lambda name: order.get(Path(name).stem, len(order)))
@@ -327,7 +328,7 @@ def reproduce(
         summary["body_contact"] = rows
         summary["figures"] = [*written, *files]
         summary["wall_time_total"] = time.perf_counter() - started
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
     if doc is not None:
         from .reproduction.document import write_reproduction
 
@@ -404,7 +405,7 @@ def _positive_float(text: str) -> float:
 
 def _case_groups(names: list[str], jobs: int) -> list[list[str]]:
     """The cases in at most ``jobs`` groups of similar size; the cases a figure needs together stay together."""
-    from .plotting.report import FIGURES
+    from .plotting.report_figures import FIGURES
 
     parts: list[list[str]] = [[n] for n in names]
     for _, needed, _ in FIGURES.values():
@@ -446,7 +447,7 @@ def _reproduce_group(
     written: list[str] = []
     if figures:
         from .plotting.momentum import write_momentum_figure
-        from .plotting.report import write_figures
+        from .plotting.report_figures import write_figures
 
         written = [p.name for p in write_figures(runs, out)]
         if "ideal" in runs and runs["ideal"].momentum is not None:
@@ -454,14 +455,6 @@ def _reproduce_group(
     return {name: run.summary() for name, run in runs.items()}, written
 
 
-def _json_default(x: Any) -> Any:
-    import numpy as np
-
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    return str(x)
 
 
 def _cmd_list() -> None:

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from elasticjoint import ParameterError
-from elasticjoint.bodies.classification import ClassificationRules, classify, episodes, event_features
+from elasticjoint.bodies.classification import ClassificationRules, classify, event_features
+from elasticjoint.detection.events import episodes
 
 T = 1e-3
 RULES = ClassificationRules()

@@ -10,7 +10,7 @@ import pytest
 
 from elasticjoint import ElasticRobot, load_robot
 from elasticjoint.errors import CalibrationError
-from elasticjoint.logs.calibration import CalibrationSettings, calibrate, physical_consistency
+from elasticjoint.logs.calibration import ModelCalibrationSettings, calibrate_model, physical_consistency
 from elasticjoint.logs.monitor import calibrate_log
 from elasticjoint.logs.reader import LogReader
 
@@ -42,7 +42,7 @@ def test_known_friction_and_payload_are_recovered(iiwa):
     coulomb = np.array([1.0, 2.0, 0.5, 1.5, 0.3, 0.2, 0.1])
     viscous = np.array([3.0, 4.0, 1.0, 2.0, 0.5, 0.4, 0.2])
     t, q, dq, tau = _synthetic(iiwa, coulomb, viscous, 1.5)
-    cal = calibrate(iiwa, t, q, dq, tau, settings=CalibrationSettings(inertial=False, cutoff=20.0))
+    cal = calibrate_model(iiwa, t, q, dq, tau, settings=ModelCalibrationSettings(inertial=False, cutoff=20.0))
     assert cal.moving.all()
     np.testing.assert_allclose(cal.coulomb, coulomb, rtol=0.05, atol=0.05)
     np.testing.assert_allclose(cal.viscous, viscous, rtol=0.05, atol=0.05)
@@ -90,7 +90,7 @@ def test_too_short_a_window_is_refused(iiwa):
     t = np.arange(0.0, 0.15, 1e-3)
     z = np.zeros((t.size, 7))
     with pytest.raises(CalibrationError, match="long enough"):
-        calibrate(iiwa, t, z, z, z)
+        calibrate_model(iiwa, t, z, z, z)
 
 
 def test_joint_stiffness_is_recovered_from_motor_side_positions(iiwa):
@@ -101,15 +101,15 @@ def test_joint_stiffness_is_recovered_from_motor_side_positions(iiwa):
     K = np.array([2e4, 8e3, 1.5e4, 6e3, 5e3, 4e3, 3e3])  # [Nm/rad]
     theta = q + tau / K
     dtheta = dq + np.gradient(tau, t, axis=0) / K
-    settings = CalibrationSettings(inertial=False, cutoff=20.0, stiffness=True)
-    cal = calibrate(iiwa, t, theta, dtheta, tau, settings=settings)
+    settings = ModelCalibrationSettings(inertial=False, cutoff=20.0, stiffness=True)
+    cal = calibrate_model(iiwa, t, theta, dtheta, tau, settings=settings)
     loaded = np.array([False, True, False, True, False, False, False])  # the largest deflections: 10 mrad and more
     np.testing.assert_allclose(cal.stiffness[loaded], K[loaded], rtol=0.03)
     assert cal.stiffness[0] == pytest.approx(K[0], rel=0.2)  # joint 1: 2.5 mrad, to 20 %
     np.testing.assert_allclose(cal.compliance, 1.0 / cal.stiffness)
     np.testing.assert_allclose(cal.coulomb, coulomb, rtol=0.1, atol=0.1)
     assert cal.payload["mass"] == pytest.approx(1.5, rel=0.05)
-    ignoring = calibrate(iiwa, t, theta, dtheta, tau, settings=CalibrationSettings(inertial=False, cutoff=20.0))
+    ignoring = calibrate_model(iiwa, t, theta, dtheta, tau, settings=ModelCalibrationSettings(inertial=False, cutoff=20.0))
     assert ignoring.stiffness is None and np.all(cal.rms_after[loaded] < 0.3 * ignoring.rms_after[loaded])
     assert cal.to_dict()["stiffness"]["iiwa_joint_2"] == pytest.approx(cal.stiffness[1])
     assert cal.apply(iiwa).joint_stiffness[1] == pytest.approx(cal.stiffness[1])

@@ -12,21 +12,21 @@ import pytest
 from elasticjoint.campaigns import (
     CampaignConfig,
     LinkSurfaces,
-    calibrate,
+    calibrate_thresholds,
     chunks,
     cluster_size,
     component_matrix,
     component_names,
     draw_run,
-    load_calibration,
+    load_threshold_calibration,
     parse_detector,
     roc,
     run_campaign,
     simulate_chunk,
     summarize,
 )
-from elasticjoint.campaigns.evaluation import quiet_mask
 from elasticjoint.cli import main
+from elasticjoint.detection.events import quiet_mask
 from elasticjoint.detection.thresholds import fit_threshold, window_maxima
 from elasticjoint.errors import CalibrationError, ParameterError
 from elasticjoint.model.loading import load_robot
@@ -111,7 +111,7 @@ def test_calibration_hits_the_rate_on_gumbel_peaks():
     n, R, k, w = 2, 400, 40, 0.25
     peaks = np.column_stack([stats.gumbel_r.rvs(loc=1.0 + c, scale=0.2, size=R * k, random_state=rng)
                              for c in range(1 + 3 * n)])
-    cal = calibrate(peaks, ["sigma", "r", "any(sigma,r)"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
+    cal = calibrate_thresholds(peaks, ["sigma", "r", "any(sigma,r)"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
                     robot="x", case="y")
     assert (cal.runs, cal.block, cal.windows) == (R, k * w, R * k)
     p = 1.0 * w / 3600
@@ -147,7 +147,7 @@ def test_runs_of_different_motions_are_calibrated_as_runs_not_as_pooled_windows(
     R, k, w, spread = 240, 40, 0.25, 0.3
     s = np.repeat(np.exp(spread * rng.standard_normal(R)), k)
     peaks = stats.gumbel_r.rvs(loc=s, scale=0.2 * s, random_state=rng)
-    cal = calibrate(np.column_stack([peaks] * 4), ["sigma"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w,
+    cal = calibrate_thresholds(np.column_stack([peaks] * 4), ["sigma"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w,
                     robot="x", case="y")
     d = cal.detectors["sigma"]
     assert 0.3 < _mixture_rate(d.thresholds[0], spread, w) <= 1.0
@@ -171,7 +171,7 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
     plain = fit_threshold(run_peaks, k * w, 1.0)  # the bare Gumbel fit of the runs' peaks
     expected = R * 1.0 * k * w / 3600
     assert not _consistent(run_peaks, plain.threshold, expected)
-    cal = calibrate(np.column_stack([mixture] * (1 + 3 * n)), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0,
+    cal = calibrate_thresholds(np.column_stack([mixture] * (1 + 3 * n)), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0,
                     window=w, robot="x", case="y")
     d = cal.detectors["sigma"]
     eps = d.thresholds[0]
@@ -183,7 +183,7 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
         assert d.false_alarms_per_hour == pytest.approx(d.observed_false_alarms * 3600 / (R * k * w))
     # runs of one Gumbel keep their Gumbel fit
     clean = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=R * k, random_state=rng)
-    kept = calibrate(np.column_stack([clean] * 4), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
+    kept = calibrate_thresholds(np.column_stack([clean] * 4), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0, window=w,
                      robot="x", case="y")
     c = kept.detectors["sigma"].cluster_size
     assert kept.detectors["sigma"].thresholds[0] == pytest.approx(
@@ -226,7 +226,7 @@ def test_runs_that_repeat_one_run_are_fitted_by_its_windows():
     one = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=k, random_state=rng)
     noisy = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=R * k, random_state=rng)
     peaks = np.column_stack([noisy, noisy, np.tile(one, R), noisy])  # sigma, r_1, r_total_1, r_scaled_1
-    cal = calibrate(peaks, ["r_total", "r"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
+    cal = calibrate_thresholds(peaks, ["r_total", "r"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
     d = cal.detectors["r_total"]
     alone = fit_threshold(one, w, 1.0)
     assert d.thresholds[0] == pytest.approx(alone.threshold, rel=1e-9) and d.thresholds[0] > one.max()
@@ -236,14 +236,14 @@ def test_runs_that_repeat_one_run_are_fitted_by_its_windows():
     # batches of another size leave differences of 1e-14: still one run repeated
     nudged = peaks.copy()
     nudged[:k, 2] *= 1.0 + 4e-14
-    again = calibrate(nudged, ["r_total", "any(sigma,r_total)"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w,
+    again = calibrate_thresholds(nudged, ["r_total", "any(sigma,r_total)"], counts=[k] * R, n=1, rate_per_hour=1.0, window=w,
                       robot="x", case="y")
     assert again.detectors["r_total"].thresholds[0] == pytest.approx(d.thresholds[0], rel=1e-12)
     assert again.detectors["r_total"].method == "repeated"
     assert again.detectors["any(sigma,r_total)"].method != "repeated"  # sigma differs from run to run
     short = peaks.reshape(R, k, 4)[:, :12].reshape(-1, 4)  # runs of 3 s: 12 windows, too few for a tail
     with pytest.raises(CalibrationError, match="every run gives the same peaks of r_total_1.*only 12"):
-        calibrate(short, ["r_total"], counts=[12] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
+        calibrate_thresholds(short, ["r_total"], counts=[12] * R, n=1, rate_per_hour=1.0, window=w, robot="x", case="y")
 
 
 def test_calibration_file_round_trip_and_files_that_are_not_one(tmp_path):
@@ -251,10 +251,10 @@ def test_calibration_file_round_trip_and_files_that_are_not_one(tmp_path):
 
     rng = np.random.default_rng(2)
     peaks = stats.gumbel_r.rvs(loc=1.0, scale=0.2, size=(30 * 40, 7), random_state=rng)
-    cal = calibrate(peaks, ["sigma", "r"], counts=[40] * 30, n=2, rate_per_hour=1.0, window=0.25, robot="x", case="y")
+    cal = calibrate_thresholds(peaks, ["sigma", "r"], counts=[40] * 30, n=2, rate_per_hour=1.0, window=0.25, robot="x", case="y")
     path = tmp_path / "calibration.json"
     cal.write(path)
-    back = load_calibration(path)
+    back = load_threshold_calibration(path)
     assert (back.runs, back.block, back.windows) == (30, 10.0, 1200)
     for name, d in cal.detectors.items():
         assert back.detectors[name].thresholds == pytest.approx(d.thresholds, rel=1e-15)
@@ -263,32 +263,32 @@ def test_calibration_file_round_trip_and_files_that_are_not_one(tmp_path):
     del old["runs"]  # a file without the runs its thresholds came from
     path.write_text(json.dumps(old))
     with pytest.raises(ParameterError, match="is not a campaign's calibration.json \\(no key 'runs'; .*calibrate again"):
-        load_calibration(path)
+        load_threshold_calibration(path)
     path.write_text("{not json")
     with pytest.raises(ParameterError, match="calibration.json"):
-        load_calibration(path)
+        load_threshold_calibration(path)
     with pytest.raises(ParameterError, match="no such file"):
-        load_calibration(tmp_path / "missing.json")
+        load_threshold_calibration(tmp_path / "missing.json")
 
 
 def test_calibration_refuses_what_the_data_cannot_support():
     peaks = np.ones((30, 4)) + np.linspace(0, 1, 30)[:, None]
     with pytest.raises(CalibrationError, match="0.001/h"):
-        calibrate(peaks, ["sigma"], counts=[1] * 30, n=1, rate_per_hour=1e-3, window=0.25, robot="x", case="y")
+        calibrate_thresholds(peaks, ["sigma"], counts=[1] * 30, n=1, rate_per_hour=1e-3, window=0.25, robot="x", case="y")
     with pytest.raises(CalibrationError, match="only 5 collision-free runs"):
-        calibrate(peaks[:10], ["sigma"], counts=[2] * 5, n=1, rate_per_hour=10.0, window=0.25, robot="x", case="y")
+        calibrate_thresholds(peaks[:10], ["sigma"], counts=[2] * 5, n=1, rate_per_hour=10.0, window=0.25, robot="x", case="y")
     with pytest.raises(ParameterError, match=r"counts\[1\]=20: must be equal to counts\[0\] = 10"):
-        calibrate(peaks, ["sigma"], counts=[10, 20], n=1, rate_per_hour=1.0, window=0.25, robot="x", case="y")
+        calibrate_thresholds(peaks, ["sigma"], counts=[10, 20], n=1, rate_per_hour=1.0, window=0.25, robot="x", case="y")
     with pytest.raises(ParameterError, match=r"counts\[1\]=0: must be a number of windows >= 1"):
-        calibrate(peaks, ["sigma"], counts=np.array([30, 0], dtype=np.uint8), n=1, rate_per_hour=1.0, window=0.25,
+        calibrate_thresholds(peaks, ["sigma"], counts=np.array([30, 0], dtype=np.uint8), n=1, rate_per_hour=1.0, window=0.25,
                   robot="x", case="y")
     nan = peaks.copy()
     nan[7, 2] = np.nan
     with pytest.raises(ParameterError, match=r"peaks\[7, r_total_1\]=nan: must be finite"):
-        calibrate(nan, ["sigma"], counts=np.full(3, 10, dtype=np.int32), n=1, rate_per_hour=1.0, window=0.25,
+        calibrate_thresholds(nan, ["sigma"], counts=np.full(3, 10, dtype=np.int32), n=1, rate_per_hour=1.0, window=0.25,
                   robot="x", case="y")
     with pytest.raises(ParameterError, match="must add up to the 30 windows"):
-        calibrate(peaks, ["sigma"], counts=[10, 10], n=1, rate_per_hour=1.0, window=0.25, robot="x", case="y")
+        calibrate_thresholds(peaks, ["sigma"], counts=[10, 10], n=1, rate_per_hour=1.0, window=0.25, robot="x", case="y")
 
 
 def test_detectors_and_bad_names():
@@ -363,7 +363,7 @@ def test_local_cluster_campaign_files_and_numbers(local_campaign):
     assert len(cal["detectors"]["r"]["threshold"]) == 3 and isinstance(cal["detectors"]["sigma"]["threshold"], float)
     lo, hi = cal["detectors"]["sigma"]["ci"]
     assert lo < cal["detectors"]["sigma"]["threshold"] < hi
-    for name in ("roc.png", "delays.png", "report.md"):
+    for name in ("roc.png", "delays.png", "summary.md"):
         assert (out / name).stat().st_size > 1000
     table = summarize(rows)
     assert set(table["detector"]) == set(cfg.detectors)
@@ -376,7 +376,7 @@ def test_local_cluster_campaign_files_and_numbers(local_campaign):
 def test_same_campaign_regardless_of_workers_and_chunks(local_campaign, tmp_path):
     cfg, out, res = local_campaign
     other = run_campaign(CampaignConfig(seed=11, **{**SMALL, "chunk": 3}), tmp_path / "sync", scheduler="sync",
-                         progress=False, report=False)
+                         progress=False, outputs=False)
     a = res.rows.drop(columns=["window_peaks", "threshold"])
     b = other.rows.drop(columns=["window_peaks", "threshold"])
     pd.testing.assert_frame_equal(a, b, rtol=1e-9)
@@ -387,9 +387,9 @@ def test_same_campaign_regardless_of_workers_and_chunks(local_campaign, tmp_path
 def test_resume_runs_only_missing_chunks(local_campaign, tmp_path):
     cfg = CampaignConfig(seed=11, **SMALL)
     out = tmp_path / "r"
-    first = run_campaign(cfg, out, scheduler="sync", progress=False, report=False)
+    first = run_campaign(cfg, out, scheduler="sync", progress=False, outputs=False)
     (out / "runs.parquet" / "contact-00001.parquet").unlink()  # an interrupted campaign: one chunk missing
-    again = run_campaign(cfg, out, scheduler="sync", progress=False, report=False)
+    again = run_campaign(cfg, out, scheduler="sync", progress=False, outputs=False)
     assert again.simulated_seconds == pytest.approx(len(chunks(cfg)[1]) * cfg.duration)
     pd.testing.assert_frame_equal(first.rows, again.rows)
     with pytest.raises(ParameterError, match="another campaign"):
@@ -401,8 +401,8 @@ def test_held_out_calibration_and_wrong_calibration(local_campaign, tmp_path):
     held = CampaignConfig(seed=99, contacts="none", **{**SMALL, "runs": 2})
     res = run_campaign(held, tmp_path / "h", calibration=out / "calibration.json", scheduler="sync", progress=False)
     assert (res.rows["contact"] == "").all() and len(res.rows) == 2 * len(cfg.detectors)
-    assert load_calibration(tmp_path / "h" / "calibration.json").detectors["r"].thresholds == pytest.approx(
-        load_calibration(out / "calibration.json").detectors["r"].thresholds)
+    assert load_threshold_calibration(tmp_path / "h" / "calibration.json").detectors["r"].thresholds == pytest.approx(
+        load_threshold_calibration(out / "calibration.json").detectors["r"].thresholds)
     with pytest.raises(ParameterError, match="case 'torque-noise', not 'ideal'"):
         run_campaign(CampaignConfig(case="ideal", **SMALL), tmp_path / "x", calibration=out / "calibration.json",
                      scheduler="sync", progress=False)

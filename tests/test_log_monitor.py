@@ -144,7 +144,7 @@ def test_monitoring_memory_does_not_grow_with_the_logs_length(tmp_path):
             peaks[duration] = tracemalloc.get_traced_memory()[1]
         finally:
             tracemalloc.stop()
-        rows[duration] = reader.report.valid
+        rows[duration] = reader.scan.valid
         assert len(pd.read_parquet(tmp_path / f"out_{duration:g}" / "residuals.parquet", columns=["t"])) == rows[duration]
         assert len(summary["segments"]) > duration / 3.0  # each copy's gap, and the joins, restart the residual
     assert rows[60.0] > 3.9 * rows[15.0]

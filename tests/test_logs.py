@@ -81,7 +81,7 @@ def test_gaps_and_nan_rows_split_segments_whatever_the_chunking(tmp_path, chunk_
     rows = np.concatenate([c.row for c in chunks])
     assert seg.size == 58 and 46 not in rows and 47 not in rows
     assert np.unique(seg).tolist() == [0, 1, 2]
-    report = reader.report
+    report = reader.scan
     assert [g.kind for g in report.gaps] == ["gap", "nan"]
     assert report.gaps[0].row == 31 and report.gaps[0].duration == pytest.approx(0.011)
     assert report.gaps[1].row == 46 and report.gaps[1].rows == 2
@@ -96,7 +96,7 @@ def test_the_iiwa_excerpt_reads_with_its_sign_and_one_gap():
     tau = np.vstack([c.signals["tau_J"] for c in chunks])
     np.testing.assert_array_equal(tau, -raw[[f"tau_measured_raw{j}" for j in range(1, 8)]].to_numpy())
     assert reader.signals == ("q", "dq", "tau_J")
-    assert len(reader.report.gaps) == 1 and reader.report.gaps[0].start == pytest.approx(2.923)
+    assert len(reader.scan.gaps) == 1 and reader.scan.gaps[0].start == pytest.approx(2.923)
 
 
 def test_a_log_cut_inside_its_last_number_is_refused_with_the_row(tmp_path):

@@ -17,9 +17,10 @@ import numpy as np
 import pytest
 
 from elasticjoint import ParameterError, load_robot, simulate
+from elasticjoint.detection.events import quiet_mask
 from elasticjoint.detection.isolation import isolate, isolate_series
 from elasticjoint.errors import MeasurementError
-from elasticjoint.experiments import SCENARIOS, momentum_quiet_mask
+from elasticjoint.experiments import SCENARIOS
 from elasticjoint.measurement import Measurement
 from elasticjoint.model.friction import CoulombViscousFriction
 from elasticjoint.monitors import MomentumResidual
@@ -239,7 +240,7 @@ def test_quiet_while_the_robot_moves_without_contact():
     |r_j| < 2e-3 Nm for both variants (measured 4.2e-4, 9.9e-4, 4.5e-4 and 1.1e-3, 2.5e-4, 4.2e-4)."""
     run = ideal_run()
     res = run.result
-    quiet = momentum_quiet_mask(res.t, run.scenario)
+    quiet = quiet_mask(res.t, run.scenario.contacts, run.scenario.monitor.momentum.window)
     moving = quiet & (np.linalg.norm(res.dq, axis=1) > 0.05)
     assert moving.sum() > 8000  # most of the arc and the line
     for name in ("r", "r_total"):

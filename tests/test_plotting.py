@@ -16,12 +16,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from elasticjoint import load_robot  # noqa: E402
 from elasticjoint.errors import ParameterError  # noqa: E402
 from elasticjoint.experiments import SCENARIOS, ScenarioRun, run_scenario  # noqa: E402
-from elasticjoint.plotting import (
-    DPI,
-    FIGSIZE,
+from elasticjoint.plotting import (  # noqa: E402
     FIGURES,
-    ZOOM_WINDOWS,
-    measurements,
     plot_elastic_torque,
     plot_friction_compare,
     plot_friction_zoom,
@@ -31,6 +27,8 @@ from elasticjoint.plotting import (
     plot_tool_tip,
     write_figures,
 )
+from elasticjoint.plotting.figure import DPI, FIGSIZE  # noqa: E402
+from elasticjoint.plotting.report_figures import ZOOM_WINDOWS, measurements  # noqa: E402
 from elasticjoint.plotting.robot import robot_geometry  # noqa: E402
 from elasticjoint.trajectories import ReportPath  # noqa: E402
 

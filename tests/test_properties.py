@@ -337,7 +337,7 @@ def test_a_corrupted_robot_log_is_refused_or_read_as_written(how, tmp_path):
         np.testing.assert_array_equal(got[s], expect[[f"{s}_1", f"{s}_2"]].to_numpy())
     if kind == "header twice":
         np.testing.assert_array_equal(got["row"], written_rows[written] + 1)
-    nan_rows = {g.row - 1 for g in reader.report.gaps if g.kind == "nan"}
+    nan_rows = {g.row - 1 for g in reader.scan.gaps if g.kind == "nan"}
     assert nan_rows == reported or (kind == "truncate" and not nan_rows and reported and len(got["t"]) == len(written))
 
 
@@ -437,17 +437,17 @@ def test_campaign_thresholds_scale_with_the_peaks_and_ignore_the_order_of_runs(s
     (the runs are exchangeable samples); the fitted rate is the target's unless the level is an order statistic."""
     from scipy import stats
 
-    from elasticjoint.campaigns import calibrate
+    from elasticjoint.campaigns import calibrate_thresholds
 
     rng = np.random.default_rng(seed)
     R, k, n = 40, 20, 1
     s = np.repeat(np.exp(spread * rng.standard_normal(R)), k)
     peaks = np.column_stack([stats.gumbel_r.rvs(loc=s * (1 + c), scale=0.2 * s, random_state=rng) for c in range(4)])
     kw = dict(counts=[k] * R, n=n, rate_per_hour=1.0, window=0.25, robot="x", case="y")
-    base = calibrate(peaks, ["sigma", "r", "any(sigma,r)"], **kw)
-    scaled = calibrate(scale * peaks, ["sigma", "r", "any(sigma,r)"], **kw)
+    base = calibrate_thresholds(peaks, ["sigma", "r", "any(sigma,r)"], **kw)
+    scaled = calibrate_thresholds(scale * peaks, ["sigma", "r", "any(sigma,r)"], **kw)
     order = rng.permutation(R)
-    shuffled = calibrate(peaks.reshape(R, k, 4)[order].reshape(-1, 4), ["sigma", "r", "any(sigma,r)"], **kw)
+    shuffled = calibrate_thresholds(peaks.reshape(R, k, 4)[order].reshape(-1, 4), ["sigma", "r", "any(sigma,r)"], **kw)
     for name, d in base.detectors.items():
         np.testing.assert_allclose(scaled.detectors[name].thresholds, scale * np.asarray(d.thresholds), rtol=1e-5)
         np.testing.assert_allclose(shuffled.detectors[name].thresholds, d.thresholds, rtol=1e-9)

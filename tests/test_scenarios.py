@@ -24,11 +24,11 @@ from elasticjoint.experiments import (
     MomentumSummary,
     PhaseSummary,
     expand_cases,
-    quiet_mask,
     run_scenario,
     run_scenarios,
     summarize_phases,
 )
+from elasticjoint.experiments.evaluation import quiet_mask
 
 QUIET_PHASES = ("A", "C", "E", "FG", "H")
 SETTLE = 5.0 / K_SIGMA
@@ -77,7 +77,7 @@ def test_run_scenario_refuses_an_unknown_name():
 
 def test_quiet_mask_leaves_out_contacts_and_the_settling_time():
     t = np.round(np.arange(30001) * 1e-3, 9)
-    quiet = quiet_mask(t, SCENARIOS["ideal"])
+    quiet = quiet_mask(t, SCENARIOS["ideal"].contacts, SCENARIOS["ideal"].monitor.settling_time)
     at = dict(zip(t.tolist(), quiet.tolist(), strict=True))
     assert at[3.0] and not at[3.001] and not at[6.0] and not at[6.005] and at[6.006]
     assert at[12.0] and not at[16.005] and at[16.006] and not at[23.005] and at[23.006] and at[30.0]
@@ -93,7 +93,7 @@ def test_ideal_sigma_is_small_in_every_phase_without_contact(phase):
     t, sigma = run.result.t, run.result.signals["sigma"]
     ph = next(p for p in PHASES if p.letter == phase)
     in_phase = (t >= ph.start) & ((t < ph.end) if ph.end < 30.0 else (t <= ph.end))
-    mask = in_phase & quiet_mask(t, run.scenario)
+    mask = in_phase & quiet_mask(t, run.scenario.contacts, run.scenario.monitor.settling_time)
     assert mask.sum() >= (ph.end - ph.start) * 1000 - 6
     worst = np.max(np.abs(sigma[mask]))
     assert worst < 0.05
@@ -102,7 +102,7 @@ def test_ideal_sigma_is_small_in_every_phase_without_contact(phase):
 
 def test_ideal_sigma_is_small_outside_contacts_over_the_whole_run():
     run = ideal_run()
-    quiet = quiet_mask(run.result.t, run.scenario)
+    quiet = quiet_mask(run.result.t, run.scenario.contacts, run.scenario.monitor.settling_time)
     assert np.max(np.abs(run.result.signals["sigma"][quiet])) < 0.05
 
 

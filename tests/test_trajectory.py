@@ -1,4 +1,4 @@
-"""Tests of elasticjoint.trajectories.report: the path of eqs. 15-17 and its joint-space image."""
+"""Tests of elasticjoint.trajectories.report_path: the path of eqs. 15-17 and its joint-space image."""
 
 from __future__ import annotations
 

@@ -45,7 +45,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ModelError, ParameterError
+from ..errors import ParameterError
+from ..model.geometry import geometry_model
 from ..model.robot import ElasticRobot
 from .obstacle import Obstacle
 
@@ -69,14 +70,7 @@ def collision_model(robot: ElasticRobot) -> pin.GeometryModel:
     Raises:
         ModelError: the robot has no URDF, or its collision geometry cannot be loaded.
     """
-    if robot.urdf_path is None:
-        raise ModelError(f"robot {robot.name!r} has no URDF file to read its collision geometry from", robot.name)
-    try:
-        gm = pin.buildGeomFromUrdf(
-            robot.model, str(robot.urdf_path), pin.GeometryType.COLLISION, package_dirs=list(robot.package_dirs) or None
-        )
-    except (RuntimeError, ValueError) as exc:
-        raise ModelError(f"cannot load the collision geometry of {robot.name!r}: {exc}", robot.name) from exc
+    gm = geometry_model(robot, "collision")
     for g in gm.geometryObjects:
         geom = g.geometry
         if isinstance(geom, coal.BVHModelBase):

@@ -3,7 +3,7 @@
 Everything here is computed from what the robot itself measures: the
 momentum residual ``r`` with its thresholds ``eps``, the link positions and
 velocities. An *episode* is an interval where some ``|r_j| > eps_j``
-(episodes less than ``merge_gap`` apart are one). The identified force is
+(episodes at most ``merge_gap`` apart are one). The identified force is
 ``|F_hat| = |(J_c^T)^+ r|`` with ``J_c`` the positional Jacobian of the far
 end of the isolated link (the tool tip for the last link): exact for a
 contact there, a lower bound of the force magnitude for a contact nearer the
@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..detection.events import episodes
 from ..detection.isolation import isolate_series
 from ..errors import ParameterError
 from ..model.robot import ElasticRobot
@@ -47,7 +48,6 @@ __all__ = [
     "EventFeatures",
     "Classification",
     "TIME_COURSES",
-    "episodes",
     "event_features",
     "classify",
     "identified_force",
@@ -67,7 +67,7 @@ class ClassificationRules:
         rise_rate: slope of the identified force while still above which a long contact is clamping [N/s].
         still_speed: link speed ``|q'|`` below which the robot counts as still [rad/s].
         repetitive_count: episodes from which the contact is repetitive.
-        merge_gap: episodes closer than this are one [s].
+        merge_gap: episodes at most this far apart are one [s].
         onset_window: the window after an episode's start that measures the onset [s].
         intended_onset_rate: the force rise over the onset window below which the onset is slow [N/s].
     """
@@ -140,19 +140,6 @@ class Classification:
         return "/".join(parts)
 
 
-def episodes(t: np.ndarray, above: np.ndarray, merge_gap: float) -> list[tuple[int, int]]:
-    """Index intervals ``[a, b]`` (inclusive) where ``above``; gaps shorter than ``merge_gap`` [s] are bridged."""
-    above = np.asarray(above, dtype=bool)
-    if not above.any():
-        return []
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], above.astype(np.int8), [0]])))
-    out: list[tuple[int, int]] = []
-    for a, b in zip(edges[::2], edges[1::2] - 1, strict=True):
-        if out and t[a] - t[out[-1][1]] < merge_gap:
-            out[-1] = (out[-1][0], int(b))
-        else:
-            out.append((int(a), int(b)))
-    return out
 
 
 def _slope(t: np.ndarray, y: np.ndarray) -> float:

@@ -24,14 +24,11 @@ _COLORS = {"none": "#444444", "stop": "#1f77b4", "reflex": "#2ca02c", "float": "
 
 def write_body_figures(runs: Sequence[BodyRun], out: Path) -> list[Path]:
     """Write :data:`FIGURE_FORCES` and :data:`FIGURE_PEAKS` into ``out``; return their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plotting.figure import figure_grid
 
     out.mkdir(parents=True, exist_ok=True)
     names = list(dict.fromkeys(r.scenario.name for r in runs))
-    fig, axes = plt.subplots(len(names), 1, figsize=(8, 2.6 * len(names)), squeeze=False)
+    fig, axes = figure_grid(len(names), 1, figsize=(8, 2.6 * len(names)), layout="tight")
     for ax, name in zip(axes[:, 0], names, strict=True):
         mine = [r for r in runs if r.scenario.name == name]
         starts = [r.contact.stats[0].first_contact for r in mine if r.contact.stats[0].first_contact is not None]
@@ -46,12 +43,11 @@ def write_body_figures(runs: Sequence[BodyRun], out: Path) -> list[Path]:
         ax.set_ylabel("contact force [N]")
         ax.legend(fontsize=7, ncol=3)
     axes[-1, 0].set_xlabel("time after the first contact [s]")
-    fig.tight_layout()
     p1 = out / FIGURE_FORCES
     fig.savefig(p1, dpi=120)
-    plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(9, 3.6))
+    fig, grid = figure_grid(1, 1, figsize=(9, 3.6), layout="tight")
+    ax = grid[0, 0]
     labels, x = [], 0.0
     for name in names:
         mine = [r for r in runs if r.scenario.name == name]
@@ -71,10 +67,8 @@ def write_body_figures(runs: Sequence[BodyRun], out: Path) -> list[Path]:
     ax.set_yscale("log")
     ax.set_ylabel("peak contact force [N]")
     ax.set_title("Peak force per reaction against the region's permissible force (ISO/TS 15066)", fontsize=9)
-    fig.tight_layout()
     p2 = out / FIGURE_PEAKS
     fig.savefig(p2, dpi=120)
-    plt.close(fig)
     return [p1, p2]
 
 

@@ -35,7 +35,7 @@ from ..simulation.gains import motor_pd_gains
 from ..simulation.loop import RunSpec, simulate_runs
 from ..simulation.result import SimulationResult
 from ..trajectories.cartesian import CartesianWaypointPath, cartesian_trajectory
-from ..trajectories.report import ReportPath, report_joint_trajectory
+from ..trajectories.report_path import ReportPath, report_joint_trajectory
 from .body_contact import BodyContact, ContactLog
 from .classification import Classification, ClassificationRules, classify_run
 from .obstacle import Box, Capsule, Obstacle, Sphere

@@ -32,7 +32,13 @@ from .generator import (
 )
 from .runner import CampaignResult, chunks, open_client, read_runs, run_campaign, simulate_chunk
 from .surfaces import LinkSurfaces, SurfacePoint
-from .threshold_calibration import Calibration, DetectorCalibration, calibrate, cluster_size, load_calibration
+from .threshold_calibration import (
+    DetectorCalibration,
+    ThresholdCalibration,
+    calibrate_thresholds,
+    cluster_size,
+    load_threshold_calibration,
+)
 
 __all__ = [
     "CampaignConfig",
@@ -49,11 +55,11 @@ __all__ = [
     "parse_detector",
     "component_names",
     "component_matrix",
-    "Calibration",
+    "ThresholdCalibration",
     "DetectorCalibration",
-    "calibrate",
+    "calibrate_thresholds",
     "cluster_size",
-    "load_calibration",
+    "load_threshold_calibration",
     "COLUMNS",
     "summarize",
     "roc",

@@ -35,13 +35,14 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from ..detection.events import quiet_mask
 from ..detection.isolation import isolate
 from ..detection.thresholds import window_maxima
 from ..model.robot import ElasticRobot
 from .detectors import RESIDUAL_OF, Detector, component_matrix, parse_detector
 from .generator import CampaignConfig, ContactDraw, RunDraw
 
-__all__ = ["COLUMNS", "contact_run_rows", "free_run_rows", "quiet_mask", "summarize", "roc", "breakdown"]
+__all__ = ["COLUMNS", "contact_run_rows", "free_run_rows", "summarize", "roc", "breakdown"]
 
 #: The columns of ``runs.parquet``, in order.
 COLUMNS = (
@@ -49,14 +50,6 @@ COLUMNS = (
     "start", "end", "detected", "delay", "peak", "isolated_joint", "isolation_correct",
     "identification_error", "false_alarms", "quiet_time", "window_peaks",
 )
-
-
-def quiet_mask(t: np.ndarray, contacts: Sequence[ContactDraw], settle: float) -> np.ndarray:
-    """True where no contact acts and none ended within ``settle`` seconds."""
-    quiet = np.ones(t.size, dtype=bool)
-    for c in contacts:
-        quiet &= ~((t > c.start) & (t <= c.end + settle))
-    return quiet
 
 
 def _force_at(c: ContactDraw, t: np.ndarray) -> np.ndarray:

@@ -33,7 +33,7 @@ from ..model.robot import ElasticRobot
 from ..monitors.torque_level import TorqueLevel
 from ..simulation.point_forces import ContactSchedule, PointForce
 from ..trajectories.joint import joint_trajectory
-from ..trajectories.report import report_joint_trajectory
+from ..trajectories.report_path import report_joint_trajectory
 from .detectors import LEVEL_SIGNAL
 from .surfaces import LinkSurfaces
 

@@ -1,10 +1,10 @@
 """A campaign's figures and Markdown report: ROC curves, delay distributions, the tables.
 
-:func:`write_report` writes, into the campaign's directory, ``roc.png``
+:func:`write_outputs` writes, into the campaign's directory, ``roc.png``
 (detection probability against false alarms per hour, every detector's
 thresholds scaled together, the calibrated point marked), ``delays.png``
 (the detection delays of each detector, by contact profile) and
-``report.md`` (:func:`report_markdown`).
+``summary.md`` (:func:`campaign_markdown`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from .evaluation import breakdown, roc, summarize
 if TYPE_CHECKING:
     from .runner import CampaignResult
 
-__all__ = ["write_report", "report_markdown", "plot_roc", "plot_delays", "magnitude_bins"]
+__all__ = ["write_outputs", "campaign_markdown", "plot_roc", "plot_delays", "magnitude_bins"]
 
 
 def magnitude_bins(low: float, high: float, count: int = 3) -> list[float]:
@@ -32,13 +32,11 @@ def magnitude_bins(low: float, high: float, count: int = 3) -> list[float]:
 
 def plot_roc(rows: pd.DataFrame, path: str | Path, title: str = "") -> None:
     """ROC curves of every detector to ``path`` (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plotting.figure import figure_grid
 
     curve = roc(rows)
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, grid = figure_grid(1, 1, figsize=(6.4, 4.4), layout="tight")
+    ax = grid[0, 0]
     for det, g in curve.groupby("detector", sort=False):
         fa = g["false_alarms_per_hour"].to_numpy()
         floor = 0.5 / max(float(rows.loc[rows["detector"] == det, "quiet_time"].sum()) / 3600.0, 1e-9)
@@ -51,22 +49,18 @@ def plot_roc(rows: pd.DataFrame, path: str | Path, title: str = "") -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(title="detector (dot: calibrated)", fontsize=8)
     ax.set_title(title or "ROC: all thresholds scaled together", fontsize=10)
-    fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def plot_delays(rows: pd.DataFrame, path: str | Path, title: str = "") -> None:
     """Detection delays [ms] per detector and profile to ``path`` (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..plotting.figure import figure_grid
 
     contacts = rows[(rows["contact"] != "") & rows["detected"].fillna(False).astype(bool)]
     detectors = list(dict.fromkeys(rows["detector"]))
     profiles = [p for p in ("step", "ramp", "pulse") if p in set(contacts["profile"])]
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, grid = figure_grid(1, 1, figsize=(6.4, 4.4), layout="tight")
+    ax = grid[0, 0]
     width = 0.8 / max(len(profiles), 1)
     for j, prof in enumerate(profiles):
         data = [1e3 * contacts.loc[(contacts["detector"] == d) & (contacts["profile"] == prof), "delay"].to_numpy()
@@ -86,9 +80,7 @@ def plot_delays(rows: pd.DataFrame, path: str | Path, title: str = "") -> None:
     ax.grid(True, axis="y", which="both", alpha=0.3)
     ax.legend(title="profile", fontsize=8)
     ax.set_title(title or "Detection delays at the calibrated thresholds", fontsize=10)
-    fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def _fmt(x: Any, spec: str = ".3g") -> str:
@@ -147,7 +139,7 @@ def calibration_table(cal: Any) -> str:
     return "\n".join(lines)
 
 
-def report_markdown(result: CampaignResult, heading: str = "#", figures: str = "") -> str:
+def campaign_markdown(result: CampaignResult, heading: str = "#", figures: str = "") -> str:
     """The campaign's Markdown: settings, thresholds, results by detector, size, link and profile."""
     c, cal, rows = result.config, result.calibration, result.rows
     h = heading
@@ -193,11 +185,11 @@ def report_markdown(result: CampaignResult, heading: str = "#", figures: str = "
     return "\n".join(parts)
 
 
-def write_report(result: CampaignResult) -> None:
-    """``roc.png``, ``delays.png`` and ``report.md`` into the campaign's directory."""
+def write_outputs(result: CampaignResult) -> None:
+    """``roc.png``, ``delays.png`` and ``summary.md`` into the campaign's directory."""
     out = result.out
     title = f"{result.config.robot}, {result.config.case}"
     if result.config.contacts == "random":
         plot_roc(result.rows, out / "roc.png", f"ROC, {title}")
         plot_delays(result.rows, out / "delays.png", f"Delays at the calibrated thresholds, {title}")
-    (out / "report.md").write_text(report_markdown(result, figures="" if result.config.contacts == "random" else "") + "\n")
+    (out / "summary.md").write_text(campaign_markdown(result, figures="" if result.config.contacts == "random" else "") + "\n")

@@ -6,7 +6,7 @@ one :func:`~elasticjoint.simulation.simulate_runs` batch, one Dask task):
 1. the collision-free runs (the twins, or every run with ``contacts="none"``):
    each chunk returns the window peaks of every residual component, saved as
    ``DIR/.campaign/free-NNNNN.npz``; from all of them the thresholds are
-   calibrated (:func:`~elasticjoint.campaigns.threshold_calibration.calibrate`), or read
+   calibrated (:func:`~elasticjoint.campaigns.threshold_calibration.calibrate_thresholds`), or read
    from an earlier campaign's ``calibration.json``;
 2. the runs with contacts, evaluated on the workers at those thresholds: each
    chunk's rows are written as ``DIR/runs.parquet/contact-NNNNN.parquet`` as
@@ -47,7 +47,12 @@ from ..simulation.loop import simulate_runs
 from .detectors import component_matrix, parse_detector
 from .evaluation import COLUMNS, contact_run_rows, free_run_rows
 from .generator import CampaignConfig, base_scenario, campaign_robot, draw_run, run_scenario_of, torque_level
-from .threshold_calibration import Calibration, calibrate, check_runs, load_calibration
+from .threshold_calibration import (
+    ThresholdCalibration,
+    calibrate_thresholds,
+    check_runs,
+    load_threshold_calibration,
+)
 
 __all__ = ["CampaignResult", "run_campaign", "simulate_chunk", "chunks", "open_client", "read_runs"]
 
@@ -71,7 +76,7 @@ class CampaignResult:
 
     config: CampaignConfig
     out: Path
-    calibration: Calibration
+    calibration: ThresholdCalibration
     rows: pd.DataFrame
     simulated_seconds: float
     wall_time: float
@@ -240,14 +245,14 @@ def _check_state(out: Path, config: CampaignConfig, calibration_file: str | None
         )
 
 
-def preflight(config: CampaignConfig, calibration_file: str | Path | None) -> Calibration | None:
+def preflight(config: CampaignConfig, calibration_file: str | Path | None) -> ThresholdCalibration | None:
     """Every check that can fail before anything is written: detectors, robot, rate, calibration file."""
     for d in config.detectors:
         parse_detector(d)
     base_scenario(config)
     torque_level(config, campaign_robot(config.robot))
     if calibration_file is not None:
-        cal = load_calibration(calibration_file)
+        cal = load_threshold_calibration(calibration_file)
         cal.check_for(config.robot, config.case, config.detectors)
         return cal
     # the collision-free runs (the twins or the runs) are the fit's blocks; they must support the rate
@@ -264,7 +269,7 @@ def run_campaign(
     scheduler: str = "local",
     workers: int | None = None,
     progress: bool = True,
-    report: bool = True,
+    outputs: bool = True,
 ) -> CampaignResult:
     """Run (or resume) a campaign into ``out`` (see the module docstring).
 
@@ -275,7 +280,7 @@ def run_campaign(
         scheduler: ``"local"``, ``"sync"`` or ``"tcp://HOST:PORT"``.
         workers: processes of the local cluster (default: one per core).
         progress: a progress bar over the simulated runs.
-        report: write ``roc.png``, ``delays.png`` and ``report.md``.
+        outputs: write ``roc.png``, ``delays.png`` and ``summary.md``.
 
     Raises:
         ParameterError: an unknown detector, an unreachable scheduler, a
@@ -335,10 +340,10 @@ def run_campaign(
         if given is not None:
             cal = given
         elif cal_path.exists():  # resumed: the thresholds the finished chunks were evaluated at
-            cal = load_calibration(cal_path)
+            cal = load_threshold_calibration(cal_path)
         else:
             try:
-                cal = calibrate(peaks, config.detectors, counts=counts, n=n,
+                cal = calibrate_thresholds(peaks, config.detectors, counts=counts, n=n,
                                 rate_per_hour=config.target_false_alarms_per_hour, window=config.window,
                                 robot=config.robot, case=config.case)
             except CalibrationError:  # what the runs hold cannot give the thresholds: leave no campaign behind
@@ -383,9 +388,9 @@ def run_campaign(
     rows = read_runs(out)
     _atomic_write(out / "calibration.json", cal.write)
     result = CampaignResult(config, out, cal, rows, simulated, time.perf_counter() - t_start, sim_wall, nworkers)
-    if report:
-        from .outputs import write_report
+    if outputs:
+        from .outputs import write_outputs
 
-        write_report(result)
+        write_outputs(result)
     return result
 

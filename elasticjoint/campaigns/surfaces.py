@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ModelError
+from ..model.geometry import geometry_model
 from ..model.robot import ElasticRobot
 
 __all__ = ["SurfacePoint", "LinkSurfaces"]
@@ -139,15 +140,7 @@ class LinkSurfaces:
     """
 
     def __init__(self, robot: ElasticRobot) -> None:
-        if robot.urdf_path is None:
-            raise ModelError(f"robot {robot.name!r} has no URDF file to read its collision geometry from", robot.name)
-        try:
-            gm = pin.buildGeomFromUrdf(
-                robot.model, str(robot.urdf_path), pin.GeometryType.COLLISION,
-                package_dirs=list(robot.package_dirs) or None,
-            )
-        except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"cannot load the collision geometry of {robot.name!r}: {exc}", robot.name) from exc
+        gm = geometry_model(robot, "collision")
         model = robot.model
         by_link: dict[str, list[_Patches]] = {}
         joints: dict[str, int] = {}

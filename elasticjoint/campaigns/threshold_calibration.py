@@ -64,7 +64,7 @@ from ..detection.thresholds import ThresholdFit, check_calibration_data, fit_thr
 from ..errors import CalibrationError, ParameterError
 from .detectors import Detector, component_names, parse_detector
 
-__all__ = ["DetectorCalibration", "Calibration", "METHODS", "calibrate", "check_runs", "cluster_size", "load_calibration"]
+__all__ = ["DetectorCalibration", "ThresholdCalibration", "METHODS", "calibrate_thresholds", "check_runs", "cluster_size", "load_threshold_calibration"]
 
 
 @dataclass(frozen=True)
@@ -97,7 +97,7 @@ class DetectorCalibration:
 
 
 @dataclass(frozen=True)
-class Calibration:
+class ThresholdCalibration:
     """The thresholds of a campaign's detectors for one robot and case.
 
     Attributes:
@@ -183,7 +183,7 @@ def _flat(entry: Any) -> list[float]:
     return [float(entry)]
 
 
-def load_calibration(path: str | Path) -> Calibration:
+def load_threshold_calibration(path: str | Path) -> ThresholdCalibration:
     """Read a ``calibration.json`` written by a campaign.
 
     Raises:
@@ -203,7 +203,7 @@ def load_calibration(path: str | Path) -> Calibration:
             dets[det.name] = DetectorCalibration(det.name, tuple(eps), tuple(lo), tuple(hi),
                                                  float(e["false_alarms_per_hour"]), int(e.get("observed_false_alarms", 0)),
                                                  float(e["cluster_size"]), str(e["method"]))
-        return Calibration(str(d["robot"]), str(d["case"]), n, float(d["target_false_alarms_per_hour"]),
+        return ThresholdCalibration(str(d["robot"]), str(d["case"]), n, float(d["target_false_alarms_per_hour"]),
                            float(d["window"]), int(d["windows"]), float(d["quiet_hours"]), int(d["runs"]),
                            float(d["block"]), dets, str(p))
     except FileNotFoundError as exc:
@@ -367,7 +367,7 @@ def check_runs(runs: int, windows_per_run: int, window: float, rate_per_hour: fl
             ) from exc
 
 
-def calibrate(
+def calibrate_thresholds(
     peaks: np.ndarray,
     detectors: Sequence[str | Detector],
     *,
@@ -380,7 +380,7 @@ def calibrate(
     distribution: str = "gumbel",
     seed: int = 0,
     max_extrapolation: float = 1000.0,
-) -> Calibration:
+) -> ThresholdCalibration:
     """The thresholds of every detector (see the module docstring).
 
     Args:
@@ -446,4 +446,4 @@ def calibrate(
             tuple(float(x) for x in fit.ci_high * u), rate, observed, cluster, method, fit,
         )
     W = peaks.shape[0]
-    return Calibration(robot, case, n, float(rate_per_hour), float(window), W, W * window / 3600.0, R, block, out)
+    return ThresholdCalibration(robot, case, n, float(rate_per_hour), float(window), W, W * window / 3600.0, R, block, out)

@@ -9,6 +9,7 @@ threshold, when it came back, and its peak.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -16,7 +17,7 @@ import numpy as np
 
 from ..errors import MeasurementError, ParameterError
 
-__all__ = ["Event", "ThresholdDetector", "find_events", "mask_runs"]
+__all__ = ["Event", "ThresholdDetector", "find_events", "mask_runs", "episodes", "quiet_mask"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,32 @@ def mask_runs(mask: np.ndarray) -> list[tuple[int, int]]:
     if mask[-1]:
         ends.append(mask.size - 1)
     return list(zip(starts, ends, strict=True))
+
+
+def episodes(
+    t: np.ndarray, mask: np.ndarray, merge_gap: float = 0.0, segment: np.ndarray | None = None
+) -> list[tuple[int, int]]:
+    """The episodes of ``mask``: index intervals ``[a, b]`` (both inclusive) where it is True, runs
+    separated by at most ``merge_gap`` seconds (``t[a'] - t[b] <= merge_gap``) merged into one.
+
+    Args:
+        t: sample times [s] (N,).
+        mask: (N,) booleans.
+        merge_gap: the longest gap [s] bridged (0: none but adjacent samples).
+        segment: (N,) segment numbers of a log with gaps: runs in different segments are never merged.
+    """
+    mask = np.asarray(mask, dtype=bool)
+    if not mask.any():
+        return []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    out: list[tuple[int, int]] = []
+    for a, b in zip(edges[::2], edges[1::2] - 1, strict=True):
+        same = segment is None or (out and segment[a] == segment[out[-1][1]])
+        if out and same and t[a] - t[out[-1][1]] <= merge_gap:
+            out[-1] = (out[-1][0], int(b))
+        else:
+            out.append((int(a), int(b)))
+    return out
 
 
 def find_events(t: np.ndarray, values: np.ndarray, threshold: float, signal: str = "sigma") -> list[Event]:
@@ -141,3 +168,19 @@ class ThresholdDetector:
             self.events.append(Event(self.signal, s, self._last_t, p, pt, self.threshold))
             self._open = None
         return list(self.events)
+
+
+def quiet_mask(t: np.ndarray, contacts: Iterable[Any], settle: float) -> np.ndarray:
+    """True where no contact acts and none ended within ``settle`` seconds (``start < t <= end + settle``
+    is not quiet): the samples where a detection is a false alarm.
+
+    Args:
+        t: sample times [s] (N,).
+        contacts: objects with ``start`` and ``end`` [s] (point forces, a campaign's contact draws).
+        settle: how long a residual takes to settle after a contact ends [s].
+    """
+    t = np.asarray(t, dtype=float)
+    quiet = np.ones(t.size, dtype=bool)
+    for c in contacts:
+        quiet &= ~((t > c.start) & (t <= c.end + settle))
+    return quiet

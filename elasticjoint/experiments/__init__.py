@@ -18,8 +18,8 @@ from __future__ import annotations
 
 from ..simulation.gains import motor_pd_gains
 from .columns import add_log_columns, add_momentum_columns
-from .evaluation import quiet_mask, quiet_sigma, summarize_contacts, summarize_phases, summarize_signal
-from .momentum_evaluation import momentum_quiet_mask, summarize_momentum
+from .evaluation import quiet_sigma, summarize_contacts, summarize_phases, summarize_signal
+from .momentum_evaluation import summarize_momentum
 from .presets import (
     CASE_GROUPS,
     ENCODER_VARIANT,
@@ -72,11 +72,9 @@ __all__ = [
     "PhaseSummary",
     "ContactSummary",
     "MomentumSummary",
-    "quiet_mask",
     "quiet_sigma",
     "summarize_signal",
     "summarize_phases",
     "summarize_contacts",
-    "momentum_quiet_mask",
     "summarize_momentum",
 ]

@@ -15,37 +15,26 @@ from typing import Any
 
 import numpy as np
 
+from ..detection.events import quiet_mask
 from ..simulation.point_forces import ContactSchedule, PointForce, contact_labels
 from ..simulation.result import SimulationResult
 from .scenario import Scenario
 from .scenario_run import ContactSummary, PhaseSummary
 
-__all__ = ["quiet_mask", "summarize_signal", "summarize_phases", "summarize_contacts", "quiet_sigma"]
+__all__ = ["summarize_signal", "summarize_phases", "summarize_contacts", "quiet_sigma"]
 
 
 def _schedule(contacts: ContactSchedule | Iterable[PointForce]) -> ContactSchedule:
     return contacts if isinstance(contacts, ContactSchedule) else ContactSchedule(contacts)
 
 
-def _quiet(t: np.ndarray, contacts: Iterable[PointForce], settling: float) -> np.ndarray:
-    quiet = np.ones(t.size, dtype=bool)
-    for c in contacts:
-        quiet &= ~((t > c.start) & (t <= c.end + settling))
-    return quiet
-
-
 def _step(t: np.ndarray) -> float:
     return float(t[1] - t[0]) if t.size > 1 else 0.0
 
 
-def quiet_mask(t: np.ndarray, s: Scenario) -> np.ndarray:
-    """True where no contact acts and no contact ended within the settling time ``5/k_sigma``."""
-    return _quiet(t, s.contacts, s.monitor.settling_time)
-
-
 def summarize_signal(t: np.ndarray, values: np.ndarray, s: Scenario) -> dict[str, Any]:
     """Max |value| over the run and outside contacts and settling; false-positive time there."""
-    quiet = quiet_mask(t, s)
+    quiet = quiet_mask(t, s.contacts, s.monitor.settling_time)
     v = np.abs(values)
     return {
         "max_abs": float(v.max()) if v.size else 0.0,
@@ -76,7 +65,7 @@ def summarize_phases(t: np.ndarray, sigma: np.ndarray, s: Scenario) -> dict[str,
     settle = s.monitor.settling_time
     dt = _step(t)
     above = np.abs(sigma) > threshold
-    quiet = quiet_mask(t, s)
+    quiet = quiet_mask(t, s.contacts, s.monitor.settling_time)
     contacts = {c.label: c for c in s.contacts}
     out: dict[str, PhaseSummary] = {}
     for ph in s.phases:
@@ -166,6 +155,6 @@ def quiet_sigma(
     signal: str = "sigma",
 ) -> float:
     """Largest ``|sigma|`` [W] while no contact acts and none ended within ``settling`` [s]."""
-    quiet = _quiet(result.t, _schedule(contacts), settling)
+    quiet = quiet_mask(result.t, _schedule(contacts), settling)
     v = np.abs(np.asarray(result.signals[signal]))[quiet]
     return float(v.max()) if v.size else 0.0

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..detection.events import find_events
+from ..detection.events import find_events, quiet_mask
 from ..detection.isolation import isolate_series
 from ..model.robot import ElasticRobot
 from ..simulation.point_forces import PointForce, contact_labels
@@ -24,7 +24,7 @@ from ..simulation.result import SimulationResult
 from .scenario import Scenario
 from .scenario_run import MAX_EVENTS_LISTED, MomentumSummary
 
-__all__ = ["momentum_quiet_mask", "summarize_momentum", "IDENTIFICATION_TOLERANCE", "LOCATION_SAMPLES"]
+__all__ = ["summarize_momentum", "IDENTIFICATION_TOLERANCE", "LOCATION_SAMPLES"]
 
 #: Relative error under which an identified force counts as identified.
 IDENTIFICATION_TOLERANCE = 0.05
@@ -35,15 +35,6 @@ LOCATION_SAMPLES = 20
 def _labelled(s: Scenario) -> list[tuple[str, PointForce]]:
     """(label, contact) pairs, with the labels of the log's columns."""
     return list(zip(contact_labels(s.contacts), s.contacts, strict=True))
-
-
-def momentum_quiet_mask(t: np.ndarray, s: Scenario) -> np.ndarray:
-    """True where no contact acts and none ended within ``window_factor / K_I`` (0.2 s by default)."""
-    window = s.monitor.momentum.window
-    quiet = np.ones(t.size, dtype=bool)
-    for c in s.contacts:
-        quiet &= ~((t > c.start) & (t <= c.end + window))
-    return quiet
 
 
 def _link_frame(robot: ElasticRobot, joint: int) -> str | None:
@@ -223,7 +214,7 @@ def summarize_momentum(
     r = np.asarray(result.signals["r"])
     eps = mm.threshold_array(r.shape[1])
     dt = float(t[1] - t[0]) if t.size > 1 else 0.0
-    quiet = momentum_quiet_mask(t, s)
+    quiet = quiet_mask(t, s.contacts, s.monitor.momentum.window)
     det = (np.abs(r) > eps).any(axis=1)
     contacts = _contact_detections(t, r, eps, s, robot)
     present = [lab for lab, c in _labelled(s) if c.start < t[-1]]

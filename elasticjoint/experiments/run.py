@@ -38,7 +38,7 @@ from ..simulation.point_forces import BoundSchedule, ContactSchedule, PointForce
 from ..simulation.result import SimulationResult
 from ..simulation.sensors import SensorModel
 from ..trajectories.joint import joint_limit_violations
-from ..trajectories.report import report_joint_trajectory
+from ..trajectories.report_path import report_joint_trajectory
 from .columns import add_log_columns, add_momentum_columns
 from .evaluation import summarize_contacts, summarize_phases, summarize_signal
 from .momentum_evaluation import summarize_momentum

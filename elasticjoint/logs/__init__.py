@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
-from .calibration import Calibration, CalibrationSettings, calibrate
+from .calibration import ModelCalibration, ModelCalibrationSettings, calibrate_model
 from .monitor import InjectedContact, calibrate_log, monitor_log
 from .reader import LogReader
 
@@ -18,7 +18,7 @@ __all__ = [
     "monitor_log",
     "calibrate_log",
     "InjectedContact",
-    "Calibration",
-    "CalibrationSettings",
-    "calibrate",
+    "ModelCalibration",
+    "ModelCalibrationSettings",
+    "calibrate_model",
 ]

@@ -29,7 +29,7 @@ kept. The least-squares problem is reduced to its normal equations (a few
 dozen rows whatever the log's length) before the nonlinear solve
 (:func:`scipy.optimize.least_squares`, bounds for ``F_c, F_v, m``).
 
-:meth:`Calibration.apply` gives the calibrated robot; :meth:`Calibration.write_sidecar`
+:meth:`ModelCalibration.apply` gives the calibrated robot; :meth:`ModelCalibration.write_sidecar`
 writes a sidecar TOML that :func:`~elasticjoint.model.loading.load_robot` reads back
 to the same model, with the fit's RMS residual per joint in ``[calibration]``.
 """
@@ -53,17 +53,17 @@ from ..model.friction import CoulombViscousFriction, NoFriction, ViscousFriction
 from ..model.robot import ElasticRobot
 
 __all__ = [
-    "CalibrationSettings",
+    "ModelCalibrationSettings",
     "CalibrationData",
-    "Calibration",
-    "calibrate",
+    "ModelCalibration",
+    "calibrate_model",
     "physical_consistency",
     "filtered_samples",
 ]
 
 
 @dataclass(frozen=True)
-class CalibrationSettings:
+class ModelCalibrationSettings:
     """How a calibration is made.
 
     Attributes:
@@ -81,7 +81,7 @@ class CalibrationSettings:
         stiffness: the log's ``q``, ``q'`` are motor-side (the motor encoders
             through the gear, as on the KUKA iiwa): identify the joint stiffness
             ``K_j`` of the joints that move, the link being at ``q - tau_J / K``
-            (see :func:`calibrate`).
+            (see :func:`calibrate_model`).
     """
 
     friction: bool = True
@@ -118,7 +118,7 @@ class CalibrationData:
 
 
 def filtered_samples(
-    t: np.ndarray, q: np.ndarray, dq: np.ndarray, tau_J: np.ndarray, segment: np.ndarray, settings: CalibrationSettings
+    t: np.ndarray, q: np.ndarray, dq: np.ndarray, tau_J: np.ndarray, segment: np.ndarray, settings: ModelCalibrationSettings
 ) -> CalibrationData:
     """Low-pass, differentiate and decimate each segment (see the module docstring).
 
@@ -183,7 +183,7 @@ def _to_log_cholesky(p: np.ndarray) -> np.ndarray:
 
 
 @dataclass
-class Calibration:
+class ModelCalibration:
     """An identified model (see the module docstring) and its fit.
 
     Attributes:
@@ -215,7 +215,7 @@ class Calibration:
     consistency: dict[str, dict[str, Any]]
     rms_before: np.ndarray
     rms_after: np.ndarray
-    settings: CalibrationSettings = field(default_factory=CalibrationSettings)
+    settings: ModelCalibrationSettings = field(default_factory=ModelCalibrationSettings)
     stiffness: np.ndarray | None = None
 
     @property
@@ -364,16 +364,16 @@ class Calibration:
         return path
 
 
-def calibrate(
+def calibrate_model(
     robot: ElasticRobot,
     t: np.ndarray,
     q: np.ndarray,
     dq: np.ndarray,
     tau_J: np.ndarray,
     segment: np.ndarray | None = None,
-    settings: CalibrationSettings | None = None,
+    settings: ModelCalibrationSettings | None = None,
     _extra: Any = None,
-) -> Calibration:
+) -> ModelCalibration:
     """Identify friction, payload and inertial parameters from collision-free samples (N,) and (N, n).
 
     Args:
@@ -385,7 +385,7 @@ def calibrate(
     Raises:
         CalibrationError: too little data, or a result that is not physically consistent.
     """
-    settings = settings or CalibrationSettings()
+    settings = settings or ModelCalibrationSettings()
     t = np.asarray(t, dtype=float)
     n = robot.n
     segment = np.zeros(t.size, np.int64) if segment is None else np.asarray(segment)
@@ -514,7 +514,7 @@ def calibrate(
         m = float(x[nf])
         if m < 1e-3 or np.linalg.norm(x[nf + 1 : nf + 4]) > m * 1.0:
             # no payload the data can support (mass ~0, or a centre of mass beyond 1 m): fit without it
-            return calibrate(robot, t, q, dq, tau_J, segment, replace(settings, payload=False), _extra)
+            return calibrate_model(robot, t, q, dq, tau_J, segment, replace(settings, payload=False), _extra)
         com = (x[nf + 1 : nf + 4] / m).tolist() if m > 0.0 else [0.0, 0.0, 0.0]
         payload = {"frame": frame_name, "mass": m, "com": com}
     names = robot.joint_names
@@ -530,7 +530,7 @@ def calibrate(
         model_tau = model_tau + lin[:, nf : nf + 4] @ x[nf : nf + 4] + payload_rot(x)
     rms_before = np.sqrt(np.mean((tau - Y @ pi0).reshape(S, n) ** 2, axis=0))
     rms_after = np.sqrt(np.mean((tau - model_tau).reshape(S, n) ** 2, axis=0))
-    return Calibration(
+    return ModelCalibration(
         robot_name=robot.name,
         joint_names=names,
         window=(float(t[0]), float(t[-1])),
@@ -551,15 +551,15 @@ def calibrate(
 
 def _calibrate_motor_side(
     robot: ElasticRobot, t: np.ndarray, theta: np.ndarray, dtheta: np.ndarray, tau_J: np.ndarray,
-    segment: np.ndarray, settings: CalibrationSettings,
-) -> Calibration:
+    segment: np.ndarray, settings: ModelCalibrationSettings,
+) -> ModelCalibration:
     """Joint stiffness, then the rest on the link's signals ``q = theta - tau_J / K``, ``q' = theta' - tau_J' / K``.
 
     To first order in the deflection ``tau_J / K``, the inverse dynamics at the
     link's state is the one at the motor's minus its derivatives (of the URDF,
     :func:`_compliance_columns`) times ``(tau_J, tau_J', tau_J'') / K``: linear in
     ``c_j = 1 / K_j >= 0``, identified with friction, payload and bodies. The
-    compliances of that fit give the link's signals; :func:`calibrate` on them
+    compliances of that fit give the link's signals; :func:`calibrate_model` on them
     then identifies friction, payload and bodies again, as for a link-side log.
     """
     base = replace(settings, stiffness=False)
@@ -575,12 +575,12 @@ def _calibrate_motor_side(
     compliance = np.zeros(n)
     for _ in range(_STIFFNESS_PASSES):  # first order about the current link signals, then again about the new ones
         q, dq = theta - tau_J * compliance, dtheta - tau_d * compliance
-        step = calibrate(robot, t, q, dq, tau_J, segment, base, _extra=lambda data: (
+        step = calibrate_model(robot, t, q, dq, tau_J, segment, base, _extra=lambda data: (
             _compliance_columns(robot, data, segment, t, js), -compliance[js])).stiffness
         compliance[js] += step
         if np.all(np.abs(step) <= 0.01 * np.abs(compliance[js]) + 1e-9):
             break
-    cal = calibrate(robot, t, theta - tau_J * compliance, dtheta - tau_d * compliance, tau_J, segment, base)
+    cal = calibrate_model(robot, t, theta - tau_J * compliance, dtheta - tau_d * compliance, tau_J, segment, base)
     cal.settings = settings
     cal.stiffness = np.where(compliance > 0.0, 1.0 / np.where(compliance > 0.0, compliance, 1.0), np.inf)
     return cal

@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from .._json import json_default
+from ..detection.events import episodes
 from ..detection.isolation import isolate_series
 from ..detection.thresholds import ThresholdFit, block_maxima, fit_threshold
 from ..errors import LogError
@@ -42,7 +44,7 @@ from ..measurement import Measurement
 from ..model.robot import ElasticRobot
 from ..monitors.momentum_residual import DEFAULT_MOMENTUM_GAIN, MomentumResidual
 from ..monitors.stream import LinkMomentumStream
-from .calibration import Calibration, CalibrationSettings, calibrate
+from .calibration import ModelCalibration, ModelCalibrationSettings, calibrate_model
 from .deflection import LinkFromMotor
 from .reader import LogChunk, LogReader
 from .stats import AbsHistogram, MinMaxEnvelope
@@ -139,20 +141,20 @@ def _gather(reader: LogReader, t0: float, t1: float) -> dict[str, np.ndarray]:
 
 def calibrate_log(
     reader: LogReader, robot: ElasticRobot, window: tuple[float, float] | None = None,
-    settings: CalibrationSettings | None = None,
-) -> Calibration:
+    settings: ModelCalibrationSettings | None = None,
+) -> ModelCalibration:
     """Calibrate ``robot`` on the log's samples in ``window`` (default: the whole log).
 
     Raises:
         LogError: the log lacks q, dq or tau_J, or the window is empty.
-        CalibrationError: see :func:`~elasticjoint.logs.calibration.calibrate`.
+        CalibrationError: see :func:`~elasticjoint.logs.calibration.calibrate_model`.
     """
     missing = [s for s in ("q", "dq", "tau_J") if s not in reader.signals]
     if missing:
         raise LogError(f"calibration needs q, dq and tau_J; the log has no {', '.join(missing)}", reader.path)
     t0, t1 = window if window is not None else (-math.inf, math.inf)
     d = _gather(reader, t0, t1)
-    return calibrate(robot, d["t"], d["q"], d["dq"], d["tau_J"], d["segment"], settings)
+    return calibrate_model(robot, d["t"], d["q"], d["dq"], d["tau_J"], d["segment"], settings)
 
 
 class _Residuals:
@@ -218,11 +220,11 @@ class _Residuals:
         return out
 
 
-def _deflection(reader: LogReader, calibration: Calibration | None) -> LinkFromMotor | None:
+def _deflection(reader: LogReader, calibration: ModelCalibration | None) -> LinkFromMotor | None:
     """The link's q, dq from the log's motor-side ones, if the calibration identified joint stiffness."""
     if calibration is None or calibration.stiffness is None:
         return None
-    period = reader.report.median_period
+    period = reader.scan.median_period
     if not period == period:  # not read yet: the first chunk's
         period = float(np.median(np.diff(next(reader.chunks()).t)))
     return LinkFromMotor(calibration.compliance, period)
@@ -239,7 +241,7 @@ def _thresholds_from(reader: LogReader, robot: ElasticRobot, window: tuple[float
         # settle: drop each segment's first 5 time constants (the residual starts from zero)
         keep = np.ones(len(chunk), bool)
         for s in np.unique(chunk.segment):
-            start = reader.report.segments[s][0]
+            start = reader.scan.segments[s][0]
             keep &= ~((chunk.segment == s) & (chunk.t < start + 5.0 / gain))
         peaks.append(block_maxima(chunk.t[keep], r[keep], block, chunk.segment[keep]))
     # a window split across chunks gives two partial peaks: whole windows per chunk only (block_maxima)
@@ -253,8 +255,8 @@ def monitor_log(
     out: str | Path,
     *,
     calibrate_window: tuple[float, float] | None = None,
-    calibration: Calibration | None = None,
-    settings: CalibrationSettings | None = None,
+    calibration: ModelCalibration | None = None,
+    settings: ModelCalibrationSettings | None = None,
     gain: float = DEFAULT_MOMENTUM_GAIN,
     rate_per_hour: float = 1.0,
     block: float = 0.25,
@@ -331,7 +333,7 @@ def monitor_log(
                 floors_raw.add(raw.update(chunk)["r"][outside])
             above = np.abs(r) > eps
             # a segment's first 5 time constants are not monitored: the residual restarts there (as for the thresholds)
-            starts = np.asarray([seg[0] for seg in reader.report.segments])[chunk.segment]
+            starts = np.asarray([seg[0] for seg in reader.scan.segments])[chunk.segment]
             above[chunk.t < starts + settle] = False
             detected = above.any(axis=1)
             isolated = isolate_series(r, eps)
@@ -354,18 +356,21 @@ def monitor_log(
             if writer is None:
                 writer = pq.ParquetWriter(out / "residuals.parquet", table.schema)
             writer.write_table(table)
-            # detections: runs of `detected`, merged across small gaps and chunks
-            for k in np.flatnonzero(detected):
-                tk = float(chunk.t[k])
-                if current is not None and tk - current["end"] <= merge_gap and chunk.segment[k] == current["segment"]:
-                    current["end"] = tk
+            # detections: the chunk's episodes of `detected`, the first one joined to the last chunk's open one
+            for a, b in episodes(chunk.t, detected, merge_gap, chunk.segment):
+                rows = a + np.flatnonzero(detected[a : b + 1])
+                seen = above[rows]
+                t_a, t_b, seg = float(chunk.t[a]), float(chunk.t[b]), int(chunk.segment[a])
+                joints = {int(j) + 1 for j in np.flatnonzero(seen.any(axis=0))}
+                peak = float(np.max(np.where(seen, np.abs(r[rows]), 0.0)))
+                if current is not None and t_a - current["end"] <= merge_gap and seg == current["segment"]:
+                    current["end"] = t_b
+                    current["joints"] |= joints
+                    current["peak"] = max(current["peak"], peak)
                 else:
                     if current is not None:
                         events.append(current)
-                    current = {"start": tk, "end": tk, "segment": int(chunk.segment[k]), "joints": set(), "peak": 0.0}
-                js = np.flatnonzero(above[k])
-                current["joints"].update(int(j) + 1 for j in js)
-                current["peak"] = max(current["peak"], float(np.max(np.abs(r[k, js]))))
+                    current = {"start": t_a, "end": t_b, "segment": seg, "joints": joints, "peak": peak}
             envelope.add(chunk.t, r)
     finally:
         if writer is not None:
@@ -374,16 +379,16 @@ def monitor_log(
         events.append(current)
     for e in events:
         e["joints"] = sorted(e["joints"])
-    report = reader.report
+    scan = reader.scan
     names = robot.joint_names
     moving = None
     summary: dict[str, Any] = {
-        "log": report.to_dict(),
+        "log": scan.to_dict(),
         "robot": robot.name,
         "monitors": allowed,
         "gain": gain,
         "settle": settle,
-        "segments": report.to_dict()["segments"],
+        "segments": scan.to_dict()["segments"],
         "calibration_window": list(calibrate_window) if calibrate_window is not None else None,
         "floor_p99": dict(zip(names, map(float, floors.percentile(99.0)), strict=True)),
         "floor_max": dict(zip(names, map(float, floors.maxima), strict=True)),
@@ -409,7 +414,7 @@ def monitor_log(
             {k: e[k] for k in ("start", "end", "joints", "peak")} for e in events
             if not (window[0] <= e["start"] <= window[1])
         ]
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
     if figure:
         _figure(out / "residuals.png", envelope, eps, names, window, inject)
     return summary
@@ -436,17 +441,13 @@ def _injection_report(inject: Sequence[InjectedContact], events: list[dict[str, 
 
 def _figure(path: Path, envelope: MinMaxEnvelope, eps: np.ndarray, names: Sequence[str],
             window: tuple[float, float], inject: Sequence[InjectedContact]) -> None:
-    try:
-        import matplotlib
+    from ..plotting.figure import figure_grid
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as exc:  # pragma: no cover
-        raise ImportError("the figure needs matplotlib: pip install matplotlib") from exc
     t, lo, hi = envelope.series()
     n = envelope.n
-    fig, axes = plt.subplots(n, 1, figsize=(10, 1.4 * n + 1), sharex=True)
-    for j, ax in enumerate(np.atleast_1d(axes)):
+    fig, grid = figure_grid(n, 1, figsize=(10, 1.4 * n + 1), layout="tight", sharex=True)
+    axes = grid[:, 0]
+    for j, ax in enumerate(axes):
         ax.fill_between(t, lo[:, j], hi[:, j], color="C0", lw=0.6, step="mid")  # min/max per bin
         ax.axhline(eps[j], color="C3", lw=0.8)
         ax.axhline(-eps[j], color="C3", lw=0.8)
@@ -456,18 +457,7 @@ def _figure(path: Path, envelope: MinMaxEnvelope, eps: np.ndarray, names: Sequen
             ax.axvspan(c.onset, c.onset + c.duration, color="C1", alpha=0.3, zorder=0)
         ax.set_ylabel(f"r_{j + 1} [Nm]", fontsize=8)
         ax.set_title(names[j], fontsize=8, loc="left")
-    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
-    fig.tight_layout()
+    axes[-1].set_xlabel("t [s]")
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
-
-def _json_default(x: Any) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    raise TypeError(type(x))
 

@@ -29,7 +29,7 @@ What the reader does with imperfect time:
   the monitors' discretisations use the actual period ``t_k - t_(k-1)``.
 * A gap, an interval longer than ``gap_periods`` median periods (default 5),
   ends a segment; the next sample starts a new one (the monitors restart
-  there). Gaps are reported in :class:`LogReport`.
+  there). Gaps are reported in :class:`LogScan`.
 * A row with a NaN (or an empty field) in a column the reader uses is dropped,
   reported, and ends the segment like a gap.
 * Time that does not increase is refused with the row number (1 = the first
@@ -59,7 +59,7 @@ __all__ = [
     "TORQUE_SIGNALS",
     "LogChunk",
     "LogGap",
-    "LogReport",
+    "LogScan",
     "LogReader",
     "parse_column_map",
     "resolve_columns",
@@ -229,7 +229,7 @@ class LogGap:
 
 
 @dataclass
-class LogReport:
+class LogScan:
     """What a pass over a log found (filled while :meth:`LogReader.chunks` runs).
 
     Attributes:
@@ -321,7 +321,7 @@ class LogReader:
         self.column_map = parse_column_map(columns)
         self.time_column, self.columns = resolve_columns(self._names(), self.n, self.column_map, self.path)
         self.signals: tuple[str, ...] = tuple(self.columns)
-        self.report = LogReport(str(self.path), self.signals)
+        self.scan = LogScan(str(self.path), self.signals)
 
     def _names(self) -> list[str]:
         try:
@@ -363,12 +363,12 @@ class LogReader:
             raise LogError(f"cannot read: {exc}", self.path) from exc
 
     def chunks(self, progress: bool = False) -> Iterator[LogChunk]:
-        """Iterate over the log's valid samples, chunk by chunk; fills :attr:`report`.
+        """Iterate over the log's valid samples, chunk by chunk; fills :attr:`scan`.
 
         Raises:
             LogError: time that does not increase (with the row), or an unreadable row.
         """
-        report = self.report = LogReport(str(self.path), self.signals)
+        scan = self.scan = LogScan(str(self.path), self.signals)
         n = self.n
         last_t: float | None = None
         segment = -1
@@ -383,7 +383,7 @@ class LogReader:
             for raw in self._raw_chunks():
                 rows = np.arange(row0, row0 + raw.shape[0])
                 row0 += raw.shape[0]
-                report.rows += raw.shape[0]
+                scan.rows += raw.shape[0]
                 if bar is not None:
                     bar.update(raw.shape[0])
                 finite = np.isfinite(raw).all(axis=1)
@@ -400,22 +400,22 @@ class LogReader:
                             nan_run = [np.nan if before is None else before, int(rows[s]), int(e - s + 1)]
                         if e + 1 < raw.shape[0]:
                             breaks_raw[e + 1] = True
-                            report.gaps.append(LogGap(nan_run[0], float(raw[e + 1, 0]), nan_run[1], "nan", nan_run[2]))
+                            scan.gaps.append(LogGap(nan_run[0], float(raw[e + 1, 0]), nan_run[1], "nan", nan_run[2]))
                             nan_run = None
                 if nan_run is not None and finite[0]:  # a run that ended with the previous chunk
                     breaks_raw[0] = True
-                    report.gaps.append(LogGap(nan_run[0], float(raw[0, 0]), nan_run[1], "nan", nan_run[2]))
+                    scan.gaps.append(LogGap(nan_run[0], float(raw[0, 0]), nan_run[1], "nan", nan_run[2]))
                     nan_run = None
                 if keep.size == 0:
                     continue
                 t = raw[keep, 0]
                 krows = rows[keep]
                 breaks = breaks_raw[keep]
-                if not report.median_period == report.median_period:  # NaN until the first chunk with data
+                if not scan.median_period == scan.median_period:  # NaN until the first chunk with data
                     d = np.diff(t)
                     d = d[d > 0.0]
-                    report.median_period = float(np.median(d)) if d.size else 1.0
-                    report.gap_limit = self.gap_periods * report.median_period
+                    scan.median_period = float(np.median(d)) if d.size else 1.0
+                    scan.gap_limit = self.gap_periods * scan.median_period
                 prev = np.empty_like(t)
                 prev[0] = np.nan if last_t is None else last_t
                 prev[1:] = t[:-1]
@@ -429,10 +429,10 @@ class LogReader:
                         row=int(krows[i]),
                         column=self.time_column,
                     )
-                long = dt > report.gap_limit
+                long = dt > scan.gap_limit
                 for i in np.flatnonzero(long & ~breaks):
-                    report.gaps.append(LogGap(float(prev[i]), float(t[i]), int(krows[i]), "gap"))
-                report.gaps.sort(key=lambda g: g.row)
+                    scan.gaps.append(LogGap(float(prev[i]), float(t[i]), int(krows[i]), "gap"))
+                scan.gaps.sort(key=lambda g: g.row)
                 breaks = breaks | long
                 if last_t is None:
                     breaks[0] = True
@@ -440,12 +440,12 @@ class LogReader:
                 segment = int(seg[-1])
                 bounds = np.flatnonzero(np.r_[True, np.diff(seg) != 0, True])
                 for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-                    if seg[a] < len(report.segments):
-                        report.segments[seg[a]][1] = float(t[b - 1])
-                        report.segments[seg[a]][2] += int(b - a)
+                    if seg[a] < len(scan.segments):
+                        scan.segments[seg[a]][1] = float(t[b - 1])
+                        scan.segments[seg[a]][2] += int(b - a)
                     else:
-                        report.segments.append([float(t[a]), float(t[b - 1]), int(b - a)])
-                report.valid += int(t.size)
+                        scan.segments.append([float(t[a]), float(t[b - 1]), int(b - a)])
+                scan.valid += int(t.size)
                 last_t = float(t[-1])
                 data = raw[keep]
                 signals: dict[str, np.ndarray] = {}
@@ -458,7 +458,7 @@ class LogReader:
                     col += n
                 yield LogChunk(t=np.ascontiguousarray(t), signals=signals, segment=seg.astype(np.int64), row=krows)
             if nan_run is not None:
-                report.gaps.append(LogGap(nan_run[0], float("nan"), nan_run[1], "nan", nan_run[2]))
+                scan.gaps.append(LogGap(nan_run[0], float("nan"), nan_run[1], "nan", nan_run[2]))
         finally:
             if bar is not None:
                 bar.close()

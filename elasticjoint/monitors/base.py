@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import copy
 import math
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import MeasurementError
+from ..errors import MeasurementError, ParameterError
 from ..measurement import Measurement
 
-__all__ = ["Monitor", "check_sample", "check_batch_sample"]
+__all__ = ["Monitor", "check_sample", "check_batch_sample", "stacked_copy"]
 
 _FIELDS = ("q", "dq", "theta", "dtheta", "tau_J")
 _TIME_TYPES = (int, float, np.integer, np.floating)
@@ -121,3 +123,21 @@ def check_batch_sample(
             if not np.all(np.isfinite(value)):
                 raise MeasurementError(name, value, "must be finite")
     return V
+
+
+def stacked_copy(monitors: Sequence[Any], cls: type, what: str, same: Callable[[Any, Any], bool] | None = None) -> Any:
+    """The start of a ``stack``: a shallow copy of ``monitors[0]`` with Pinocchio data of its own, after
+    checking that every monitor is a ``cls`` on the first one's Pinocchio model (and ``same(m, first)``).
+
+    Raises:
+        ParameterError: naming the first monitor that does not fit (``what`` says what they must be).
+    """
+    first = monitors[0]
+    for i, m in enumerate(monitors):
+        if not isinstance(m, cls) or (same is not None and not same(m, first)) or (
+            m._model is not first._model and m._model != first._model
+        ):
+            raise ParameterError("monitors", i, f"must be {what}")
+    out = copy.copy(first)
+    out._data = first._model.createData()
+    return out

@@ -35,7 +35,6 @@ applies to the motor friction only; ``P_int`` is always removed.
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -48,7 +47,7 @@ from ..measurement import Measurement
 from ..model.energy import link_energies, measured_energy, rowdot
 from ..model.friction import FrictionModel, NoFriction, ViscousFriction, as_friction_model
 from ..model.robot import ElasticRobot
-from .base import check_batch_sample, check_sample
+from .base import check_batch_sample, check_sample, stacked_copy
 
 __all__ = ["EnergyResidual", "FRICTION_SIGNS", "ELASTIC_SOURCES"]
 
@@ -141,12 +140,7 @@ class EnergyResidual:
         elastic-energy sources may differ. :meth:`snapshot` of the stack with
         ``row=v`` is the state ``monitors[v]`` would have after the same samples.
         """
-        first = monitors[0]
-        for i, m in enumerate(monitors):
-            if not isinstance(m, EnergyResidual) or (m._model is not first._model and m._model != first._model):
-                raise ParameterError("monitors", i, "must be EnergyResidual objects on one Pinocchio model")
-        out = copy.copy(first)
-        out._data = first._model.createData()
+        out = stacked_copy(monitors, EnergyResidual, "EnergyResidual objects on one Pinocchio model")
         out._params = _RowParameters(monitors)
         out.reset()
         return out

@@ -70,7 +70,6 @@ vector ``r`` (n,), which :func:`~elasticjoint.simulation.simulate` logs as
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -82,7 +81,7 @@ from ..errors import MeasurementError, ParameterError
 from ..measurement import Measurement
 from ..model.friction import FrictionModel, ViscousFriction, as_friction_model
 from ..model.robot import ElasticRobot
-from .base import check_batch_sample, check_sample
+from .base import check_batch_sample, check_sample, stacked_copy
 
 __all__ = [
     "MomentumResidual",
@@ -222,14 +221,8 @@ class MomentumResidual:
         The monitors must share one Pinocchio model and variant; gains,
         frictions, motor inertias and damping may differ.
         """
-        first = monitors[0]
-        for i, m in enumerate(monitors):
-            if not isinstance(m, MomentumResidual) or m.variant != first.variant or (
-                m._model is not first._model and m._model != first._model
-            ):
-                raise ParameterError("monitors", i, "must be MomentumResidual objects of one variant on one model")
-        out = copy.copy(first)
-        out._data = first._model.createData()
+        out = stacked_copy(monitors, MomentumResidual, "MomentumResidual objects of one variant on one model",
+                           lambda m, first: m.variant == first.variant)
         out._stacked = tuple(monitors)
         out.reset()
         return out

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..detection.events import mask_runs
 from ..errors import ParameterError
+from .figure import new_figure
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -46,10 +47,6 @@ def plot_sigma_and_momentum(run: ScenarioRun, margin: float = MARGIN) -> Figure:
     Raises:
         ParameterError: the run has no momentum residual ``r``.
     """
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("elasticjoint.plotting needs matplotlib: pip install matplotlib") from exc
     from ..detection.isolation import isolate_series
 
     res = run.result
@@ -68,7 +65,7 @@ def plot_sigma_and_momentum(run: ScenarioRun, margin: float = MARGIN) -> Figure:
     phases = [p for p in s.phases if p.contact and p.start < t[-1]]
     if not phases:
         phases = list(s.phases)[:1]
-    fig = Figure(figsize=(max(6.0, 3.2 * len(phases)), 7.5), layout="constrained")
+    fig = new_figure((max(6.0, 3.2 * len(phases)), 7.5))
     axes = fig.subplots(3, len(phases), squeeze=False, sharex="col", gridspec_kw={"height_ratios": [3, 3, 1.2]})
     contacts = run.momentum.contacts if run.momentum is not None else {}
     for col, ph in enumerate(phases):

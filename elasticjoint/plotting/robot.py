@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import ModelError, ParameterError
-from .report import _figure
+from ..errors import ParameterError
+from ..model.geometry import GEOMETRY_KINDS, geometry_model
+from .figure import figure_grid
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -27,8 +28,6 @@ if TYPE_CHECKING:
 
 __all__ = ["GEOMETRY_KINDS", "plot_robot", "robot_geometry"]
 
-#: The URDF geometry :func:`plot_robot` draws: ``<visual>`` or ``<collision>`` elements.
-GEOMETRY_KINDS = ("visual", "collision")
 _FACE = (0.95, 0.45, 0.10)  # the elbow3r's link colour
 _SIDES = 32  # facets around a cylinder
 _MAX_TRIANGLES = 4000  # per mesh; larger meshes are drawn with every k-th triangle
@@ -61,18 +60,7 @@ def robot_geometry(robot: ElasticRobot, q: Any, kind: str = "visual") -> list[di
     q = np.asarray(q, dtype=float)
     if q.shape != (robot.n,) or not np.all(np.isfinite(q)):
         raise ParameterError("q", q.tolist(), f"must be {robot.n} finite link positions")
-    if robot.urdf_path is None:
-        raise ModelError(f"robot {robot.name!r} has no URDF file to draw its geometry from", robot.name)
-    gtype = pin.GeometryType.VISUAL if kind == "visual" else pin.GeometryType.COLLISION
-    try:
-        geom = pin.buildGeomFromUrdf(robot.model, str(robot.urdf_path), gtype,
-                                     package_dirs=list(robot.package_dirs) or None)
-    except (RuntimeError, ValueError) as exc:
-        raise ModelError(
-            f"cannot load the {kind} geometry of robot {robot.name!r} from {str(robot.urdf_path)!r} "
-            f"(package_dirs {list(robot.package_dirs)}): {exc}",
-            robot.name,
-        ) from exc
+    geom = geometry_model(robot, kind)
     data = robot.model.createData()
     gdata = geom.createData()
     pin.updateGeometryPlacements(robot.model, data, geom, gdata, q)
@@ -195,7 +183,7 @@ def plot_robot(
 
     shapes = robot_geometry(robot, q, kind)
     if ax is None:
-        fig, axes = _figure(1, 1, subplot_kw={"projection": "3d"})
+        fig, axes = figure_grid(1, 1, subplot_kw={"projection": "3d"})
         ax = axes[0, 0]
     else:
         fig = ax.figure

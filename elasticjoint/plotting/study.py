@@ -6,6 +6,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .figure import new_figure
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -27,16 +29,11 @@ def plot_study(run: ScenarioRun, *, threshold: float | None = None, title: str |
         threshold: the band drawn [W] (default: the scenario's threshold).
         title: the figure's title.
     """
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("elasticjoint.plotting needs matplotlib: pip install matplotlib") from exc
-
     result = run.result
     eps = float(run.scenario.monitor.threshold if threshold is None else threshold)
     t = result.t
     cols = result.columns
-    fig = Figure(figsize=(10, 8), layout="constrained")
+    fig = new_figure((10, 8))
     ax_tip, ax_sig, ax_f = fig.subplots(3, 1, sharex=True, height_ratios=(1.0, 1.4, 0.8))
     for ax_name, color in zip("xyz", ("C0", "C1", "C2"), strict=True):
         if f"tip_{ax_name}" in cols:

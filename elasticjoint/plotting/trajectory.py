@@ -14,12 +14,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ParameterError
-from .report import _figure
+from .figure import figure_grid
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..trajectories.report import ReportPath
+    from ..trajectories.report_path import ReportPath
 
 __all__ = ["plot_ideal_trajectory"]
 
@@ -37,12 +37,12 @@ def plot_ideal_trajectory(path: ReportPath | None = None, *, dt: float = 0.01) -
     Raises:
         ParameterError: ``dt`` is not a positive number smaller than the path's pieces.
     """
-    from ..trajectories.report import ReportPath
+    from ..trajectories.report_path import ReportPath
 
     path = ReportPath() if path is None else path
     if not (np.isfinite(dt) and 0.0 < dt <= min(path.t1, path.t3 - path.t2) / 10.0):
         raise ParameterError("dt", dt, "must be a positive step [s], at most a tenth of the arc's and the line's durations")
-    fig = _figure(1, 1)[0]
+    fig = figure_grid(1, 1)[0]
     fig.clear()
     grid = fig.add_gridspec(1, 2, width_ratios=(1.4, 1.0))
     ax3 = fig.add_subplot(grid[0, 0], projection="3d")

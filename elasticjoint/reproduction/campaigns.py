@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..campaigns.generator import CampaignConfig, base_scenario
-from ..campaigns.outputs import report_markdown, table
+from ..campaigns.outputs import campaign_markdown, table
 from ..campaigns.runner import CampaignResult, run_campaign
 
 __all__ = ["DocCampaign", "DOC_CAMPAIGNS", "write_campaign_docs"]
@@ -108,7 +108,7 @@ def write_campaign_docs(output: str | Path = "docs/CAMPAIGNS.md", work: str | Pa
         for name in ("roc.png", "delays.png"):
             shutil.copy(r1.out / name, figures / f"{c.key}-{name}")
         held = summarize(r2.rows)
-        body = report_markdown(r1, heading="###", figures=f"campaigns/{c.key}-")
+        body = campaign_markdown(r1, heading="###", figures=f"campaigns/{c.key}-")
         body = body.replace(f"### Campaign: {c.robot}, case torque-noise", f"## {c.title}", 1)
         sections += [
             body,

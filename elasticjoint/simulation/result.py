@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._json import json_default
 from ..errors import LogError, ParameterError
 
 if TYPE_CHECKING:
@@ -271,15 +272,6 @@ class SimulationResult:
 
 
 # ---------------------------------------------------------------- writing
-def _json_default(value: Any) -> Any:
-    """JSON form of the numpy values and paths ``json`` does not know; TypeError for anything else."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    raise TypeError(f"{type(value).__name__} {value!r} is not JSON-able")
 
 
 def _layout(mapping: Mapping[str, Any]) -> list[dict[str, Any]]:
@@ -304,7 +296,7 @@ def log_header(result: SimulationResult) -> dict[str, Any]:
         ParameterError: ``result.metadata`` is not JSON-able.
     """
     try:
-        metadata = json.loads(json.dumps(result.metadata, default=_json_default))
+        metadata = json.loads(json.dumps(result.metadata, default=json_default))
     except (TypeError, ValueError) as exc:
         raise ParameterError("metadata", result.metadata, f"must be JSON-able to be logged: {exc}") from exc
     return {
@@ -777,7 +769,7 @@ class LogWriter:
                 if wall_time is not None:
                     header["wall_time"] = float(wall_time)
                 if metadata:
-                    header["metadata"] = {**header["metadata"], **json.loads(json.dumps(dict(metadata), default=_json_default))}
+                    header["metadata"] = {**header["metadata"], **json.loads(json.dumps(dict(metadata), default=json_default))}
                 self._writer.add_key_value_metadata({HEADER_KEY.decode(): json.dumps(header, separators=(",", ":"))})
             self._writer.close()
             self._writer = None

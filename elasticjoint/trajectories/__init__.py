@@ -1,6 +1,6 @@
 """Desired motion: the report's tool-tip path (eqs. 15-17), joint waypoints, Cartesian paths and IK.
 
-* :mod:`~elasticjoint.trajectories.report`: the path of eqs. 15-17 and the 3R
+* :mod:`~elasticjoint.trajectories.report_path`: the path of eqs. 15-17 and the 3R
   elbow's closed-form inverse kinematics (:func:`report_joint_trajectory`).
 * :mod:`~elasticjoint.trajectories.joint`: rest-to-rest waypoint splines for any
   arm (:func:`joint_trajectory`) and URDF limit checks.
@@ -26,7 +26,7 @@ from .joint import (
     joint_limit_violations,
     joint_trajectory,
 )
-from .report import (
+from .report_path import (
     REPORT_LENGTHS,
     CartesianPath,
     JointTrajectory,

@@ -46,8 +46,8 @@ ArrayLike = Any
 class CartesianWaypointPath:
     """A tool-tip path of straight segments through points, at rest at each.
 
-    Implements :class:`elasticjoint.trajectories.report.CartesianPath`
-    (``evaluate(t, order)``), like the report's :class:`~elasticjoint.trajectories.report.ReportPath`.
+    Implements :class:`elasticjoint.trajectories.report_path.CartesianPath`
+    (``evaluate(t, order)``), like the report's :class:`~elasticjoint.trajectories.report_path.ReportPath`.
 
     Args:
         points: (m, 3) world positions [m].

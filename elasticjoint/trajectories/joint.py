@@ -7,7 +7,7 @@
 
 Every trajectory is a :class:`PlannedTrajectory`: arrays ``t, q, dq, ddq,
 d3q, d4q`` on a uniform grid and ``sample(times)``, like
-:class:`elasticjoint.trajectories.report.JointTrajectory`, so that
+:class:`elasticjoint.trajectories.report_path.JointTrajectory`, so that
 :class:`~elasticjoint.simulation.control.MotorPDController` takes it for any ``n``.
 """
 
@@ -79,7 +79,7 @@ def _grid(period: float, duration: float) -> np.ndarray:
 class PlannedTrajectory:
     """A joint trajectory on a uniform time grid; arrays read-only, shape (N, n).
 
-    The same fields as :class:`elasticjoint.trajectories.report.JointTrajectory`, for any
+    The same fields as :class:`elasticjoint.trajectories.report_path.JointTrajectory`, for any
     number of joints, so that :class:`~elasticjoint.simulation.control.MotorPDController`
     takes it.
 
@@ -159,10 +159,7 @@ class PlannedTrajectory:
         """The trajectory at arbitrary ``times`` [s] (same order), from its sampler."""
         if self.sampler is None:
             raise ParameterError("sampler", None, "this trajectory cannot be resampled")
-        tt = _times_1d(times)
-        parts = self.sampler(tt, self.order)
-        extra = [None] * (_MAX_ORDER - self.order)
-        return PlannedTrajectory(tt, *parts, *extra, sampler=self.sampler, info=self.info)
+        return _resampled(self.sampler, self.order, self.info, times)
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,10 +203,15 @@ class SampledTrajectory:
 
     def sample(self, times: ArrayLike) -> PlannedTrajectory:
         """The trajectory at ``times`` [s], as a :class:`PlannedTrajectory` of :attr:`order`."""
-        tt = _times_1d(times)
-        parts = self.sampler(tt, self.order)
-        extra = [None] * (_MAX_ORDER - self.order)
-        return PlannedTrajectory(tt, *parts, *extra, sampler=self.sampler, info=self.info)
+        return _resampled(self.sampler, self.order, self.info, times)
+
+
+def _resampled(sampler: Any, order: int, info: Any, times: ArrayLike) -> PlannedTrajectory:
+    """``sampler`` at ``times`` as a :class:`PlannedTrajectory` of ``order`` (the higher derivatives None)."""
+    tt = _times_1d(times)
+    parts = sampler(tt, order)
+    extra = [None] * (_MAX_ORDER - order)
+    return PlannedTrajectory(tt, *parts, *extra, sampler=sampler, info=info)
 
 
 @dataclass(frozen=True, eq=False)

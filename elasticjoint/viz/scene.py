@@ -9,7 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ModelError, ParameterError
+from ..errors import ParameterError
+from ..model.geometry import geometry_model
 from .common import (
     _FORCES,
     _HUD,
@@ -49,25 +50,9 @@ class _Scene(_SceneView):
         self.data = data
         self.robot = robot
         self.fps = float(fps)
-        if robot.urdf_path is None:
-            raise ModelError(
-                f"robot {robot.name!r} has no URDF file to draw its visual geometry from", robot.name
-            )
         self.model = robot.model
         self.mdata = self.model.createData()
-        try:
-            self.visual_model = pin.buildGeomFromUrdf(
-                self.model,
-                str(robot.urdf_path),
-                pin.GeometryType.VISUAL,
-                package_dirs=list(robot.package_dirs) or None,
-            )
-        except (RuntimeError, ValueError) as exc:
-            raise ModelError(
-                f"cannot load the visual geometry of robot {robot.name!r} from {str(robot.urdf_path)!r} "
-                f"(package_dirs {list(robot.package_dirs)}): {exc}",
-                robot.name,
-            ) from exc
+        self.visual_model = geometry_model(robot, "visual")
         self.visual_data = self.visual_model.createData()
         self.idx = _frame_indices(data.t, self.fps)
         self.times = data.t[self.idx]

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..simulation.sensors import OriginalModelNoise
+from .figure import DPI, figure_grid
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -33,10 +34,8 @@ __all__ = [
     "plot_friction_compare",
     "plot_friction_zoom",
 ]
-__all__ += ["measurements", "FIGURES", "write_figures", "ZOOM_WINDOWS", "FIGSIZE", "DPI"]
+__all__ += ["measurements", "FIGURES", "write_figures", "ZOOM_WINDOWS"]
 
-FIGSIZE = (10.0, 7.0)  #: figure size [in]
-DPI = 110  #: resolution of the written PNGs
 #: Fig. 18's windows around the ends of the four contacts [s].
 ZOOM_WINDOWS: tuple[tuple[float, float], ...] = ((5.9, 6.4), (15.9, 16.4), (22.9, 23.4), (28.9, 29.4))
 _SWEEP = ("friction-sweep-0.8", "friction-sweep-2", "friction-sweep-5", "friction-sweep-10")
@@ -57,16 +56,6 @@ _NOTE = {
     "color": "0.3",
     "bbox": {"fc": "white", "ec": "none", "pad": 1},
 }
-
-
-def _figure(nrows: int, ncols: int, **subplot_kw: Any) -> tuple[Figure, np.ndarray]:
-    try:
-        from matplotlib.figure import Figure
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("elasticjoint.plotting needs matplotlib: pip install matplotlib") from exc
-    fig = Figure(figsize=FIGSIZE, layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False, **subplot_kw)
-    return fig, axes
 
 
 def _title(fig: Figure, run: ScenarioRun | None, number: int | None, what: str) -> None:
@@ -140,7 +129,7 @@ def plot_overview(run: ScenarioRun, number: int | None = None) -> Figure:
         A Figure with two axes: |F_ext| per contact [N]; sigma [W] with the
         +-eps band, the phases and the detections (sigma_report dashed if logged).
     """
-    fig, axes = _figure(2, 1, sharex=True)
+    fig, axes = figure_grid(2, 1, sharex=True)
     ax_f, ax_s = axes[:, 0]
     res = run.result
     for c in run.scenario.contacts:
@@ -205,7 +194,7 @@ def plot_tool_tip(run: ScenarioRun, number: int | None = None, measured: bool | 
     Returns:
         A Figure with six axes: x, y, z [m] (top) and v_x, v_y, v_z [m/s] (bottom).
     """
-    fig, axes = _figure(2, 3, sharex=True)
+    fig, axes = figure_grid(2, 3, sharex=True)
     res, cols = run.result, run.result.columns
     if measured is None:
         measured = not run.scenario.sensors.is_ideal
@@ -239,7 +228,7 @@ def plot_elastic_torque(run: ScenarioRun, number: int | None = None) -> Figure:
     Returns:
         A Figure with two axes: tau_J per joint [Nm]; sigma [W].
     """
-    fig, axes = _figure(2, 1, sharex=True)
+    fig, axes = figure_grid(2, 1, sharex=True)
     ax_j, ax_s = axes[:, 0]
     res = run.result
     gamma = run.scenario.sensors.torque
@@ -277,7 +266,7 @@ def plot_friction_compare(runs: Sequence[ScenarioRun], number: int | None = 17) 
     """
     if not 1 <= len(runs) <= 4:
         raise ParameterError("runs", len(runs), "plot_friction_compare takes 1 to 4 runs")
-    fig, axes = _figure(2, 2, sharex=True, sharey=True)
+    fig, axes = figure_grid(2, 2, sharex=True, sharey=True)
     for ax, run in zip(axes.flat, runs, strict=False):
         _sigma(ax, run)
         _phases(ax, run)
@@ -308,7 +297,7 @@ def plot_friction_zoom(
         A Figure with ``len(windows) x 2`` axes; rows share their y scale.
     """
     windows = tuple(windows)
-    fig, axes = _figure(len(windows), 2, sharey="row")
+    fig, axes = figure_grid(len(windows), 2, sharey="row")
     for col, run in enumerate((run_low, run_high)):
         t = run.result.t
         for row, (a, b) in enumerate(windows):
