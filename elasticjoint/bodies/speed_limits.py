@@ -30,22 +30,27 @@ point in (``J_p^T u = 0``) has an infinite reflected mass: the region's own
 mass is then the reduced mass.
 
 Which inertia the contact sees on an elastic-joint robot: the links', ``M(q)``
-(the default). The first transient peak comes a quarter period of the link
-inertia against the body's stiffness, ``pi/2 sqrt(mu/k)``, after the onset
+(the default). The first transient peak comes about a quarter period of the
+link inertia against the body's stiffness, ``pi/2 sqrt(mu/k)``, after the onset
 (a few milliseconds; docs/BODY_CONTACT.md), while the joint springs decouple
 the motors from the links: the motors' momentum reaches the contact only
-through the joint deflection, the later the softer the joints are against the
-contact. On a link and a motor coupled by a joint spring (a lever ``d`` turns
-``K_J`` into ``K_J / d^2`` at the point, the motor's inertia there 0.27 of
-the link's, as at the 3R's tool tip; tests/test_speed_limits.py), the first
-peak exceeds the link-only value ``v sqrt(m k)`` by 1 % for
-``K_J / d^2 = 0.15 k`` (the 3R's joint 2 against a hand, ``9000 / 0.9^2`` N/m
-against 75 kN/m), by 7 % for ``K_J / d^2 = k``, and tends to the rigid-joint
-value as the joint stiffens. ``include_motors=True`` adds the
-reflected motor inertias ``B`` to the diagonal of ``M(q)``: the same robot
-with rigid joints, whose reflected mass is never smaller (a lower, conservative
-speed limit), the one to use where the joints are stiff against the contact
-or for a comparison with a rigid-joint model.
+through the joint deflection, the less of it the softer the joints are against
+the contact. ``include_motors=True`` adds the reflected motor inertias ``B`` to
+the diagonal of ``M(q)``: the same robot with rigid joints, whose reflected
+mass is never smaller (a lower, conservative speed limit).
+
+Measured with the project's elastic-joint simulation (tests/test_speed_limits.py:
+the tool moving at 0.3 m/s into an undamped sphere with a forehead's stiffness),
+the peak force exceeds the link-side value ``v sqrt(mu k)`` by 0.3 % on the 3R
+against a free head (1.7 % clamped), where the rigid-joint value is 4.6 % (13 %)
+above it; on the Panda (joint stiffnesses 1e4 and 5e3 Nm/rad), its hand against
+a free head, by 8.5 %, where the rigid-joint value is 39 % above. The link-side
+value is the closer estimate, not an upper bound: the stiffer the joints
+against the contact, the more of the motors' inertia the peak sees (on a link
+and a motor joined by a joint spring, with the motor's inertia at the point
+0.27 of the link's, the first peak is 1 % above the link-side value for a joint
+spring at the point of 0.15 times the contact stiffness, 7 % for an equal one,
+and tends to the rigid-joint value as the joint stiffens).
 
 Over the robot's whole collision geometry, :class:`SurfaceSpeedLimits` (along
 a trajectory) and :func:`link_speed_limits` (one pose) give per link the point
@@ -200,7 +205,10 @@ def reflected_mass(
     Pinocchio's CRBA inertia ``M(q)`` and the point's positional Jacobian
     ``J_p`` (world axes). The links' inertia only by default: on an
     elastic-joint robot the joint springs decouple the motors during the
-    first transient peak (see the module's docstring).
+    first transient peak, which it estimates closely but does not bound (in
+    the project's simulation the peak is 0.3 % to 8.5 % above ``v sqrt(mu k)``
+    with it, and the rigid-joint value 4 % to 28 % above the peak; see the
+    module's docstring).
 
     Args:
         robot: the robot.
