@@ -21,7 +21,10 @@ import elasticjoint as ej
 from elasticjoint import ElasticRobot, ModelError, ParameterError
 from elasticjoint.bodies import (
     BODY_REGIONS,
+    BodyContact,
     LinkSpeedLimit,
+    Obstacle,
+    Sphere,
     SurfaceSpeedLimits,
     body_region,
     link_speed_limits,
@@ -388,6 +391,84 @@ def test_an_elastic_joint_first_peak_lies_between_the_link_and_rigid_bounds():
     assert link < soft < equal < rigid
     assert soft / link == pytest.approx(1.011, abs=0.001)  # the numbers of the module's docstring
     assert equal / link == pytest.approx(1.067, abs=0.001)
+
+
+def _strike(robot: ElasticRobot, q0: np.ndarray, u: np.ndarray, v: float, region: str, kind: str,
+            link: str, gap: float, duration: float) -> dict:
+    """The project's elastic-joint simulation: the tool tip moves at ``v`` along ``u`` into an undamped sphere.
+
+    The joints start relaxed against gravity (``theta = q + K^-1 g``, constant
+    ``tau_m = g(q0)``) and the motors at the links' velocity; only ``link``'s
+    geometry is tested against the sphere (one geometry object: overlapping
+    primitives would add their stiffnesses). Returns the peak force and, at
+    the first contact, the configuration, the point on the link (its frame's
+    axes), the normal and the contact's own record of the onset.
+    """
+    tip = robot.tip_frame
+    dq0 = np.linalg.pinv(robot.point_jacobian(q0, tip)) @ (v * u)
+    radius = 0.09
+    body = Obstacle("body", Sphere(radius), tuple(robot.point_position(q0, tip) + u * (radius + gap)),
+                    region=region, kind=kind, damping_ratio=0.0)
+    contact = BodyContact(robot, [body], plant_step=1e-5, q0=q0, links=[link])
+    first: dict = {}
+
+    class Recorder:
+        uses_velocity = True
+
+        def __call__(self, t, q, dq):
+            tau = contact(t, q, dq)
+            sample = np.ravel(contact.sample())
+            if sample[0] > 0.0 and not first:
+                first.update(q=q.copy(), point=sample[4:7].copy(), normal=-sample[1:4] / sample[0])
+            return tau
+
+    g = robot.gravity(q0)
+    state = robot.state(q0, dq0, q0 + g / robot.joint_stiffness, dq0)
+    ej.simulate(robot, duration, state, tau_m=g, external=Recorder(), plant_step=1e-5)
+    assert first, "no contact"
+    pin.framesForwardKinematics(robot.model, robot.data, first["q"])
+    oMf = robot.data.oMf[robot.frame_id(link)]
+    first["offset"] = oMf.rotation.T @ (first["point"] - oMf.translation)
+    first["peak"] = contact.stats[0].peak_force
+    first["onset"] = contact.onset[0]
+    first["stiffness"] = body.contact_stiffness
+    return first
+
+
+@pytest.mark.parametrize(
+    "name, region, kind, link, gap, duration, above_link, below_rigid",
+    [
+        # the 3R: the first peak within 0.5 % (free) and 2 % (clamped) of the link-side value
+        ("elbow3r", "skull_forehead", "transient", "link3", 0.105, 0.06, 1.005, 0.97),
+        ("elbow3r", "skull_forehead", "clamped", "link3", 0.105, 0.06, 1.02, 0.92),
+        # the Panda (K_J 1e4 / 5e3 Nm/rad): within 10 % of the link-side value, far below the rigid one
+        ("panda", "skull_forehead", "transient", "panda_hand", 0.03, 0.1, 1.10, 0.80),
+    ],
+)
+def test_a_simulated_elastic_joint_impact_peaks_near_the_link_side_bound(name, region, kind, link, gap, duration,
+                                                                          above_link, below_rigid):
+    """The project's simulation against ``v sqrt(mu k)`` with the link-side and the rigid-joint reflected mass."""
+    robot = ej.load_robot(name, motor_friction=None, link_friction=None, joint_damping=0.0)
+    q0 = {"elbow3r": np.array([np.pi / 2, -0.823, 1.982]),
+          "panda": np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])}[name]
+    hit = _strike(robot, q0, np.array([1.0, 0.0, 0.0]), 0.3, region, kind, link, gap, duration)
+    q, offset, normal, onset = hit["q"], hit["offset"], hit["normal"], hit["onset"]
+    m_link = reflected_mass(robot, q, link, offset, normal)
+    m_rigid = reflected_mass(robot, q, link, offset, normal, include_motors=True)
+    m_body = math.inf if kind == "clamped" else body_region(region).effective_mass
+
+    def reduced(m):
+        return 1.0 / (1.0 / m + 1.0 / m_body)
+
+    # the contact model's own reduced mass at the onset (Pinocchio's M^-1, its own Jacobian)
+    assert onset["mass"] == pytest.approx(reduced(m_link), rel=REL)
+    v_n = onset["speed"]
+    link_bound = v_n * math.sqrt(reduced(m_link) * hit["stiffness"])
+    rigid_bound = v_n * math.sqrt(reduced(m_rigid) * hit["stiffness"])
+    print(f"{name} {region} {kind}: peak {hit['peak']:.2f} N, link-side {link_bound:.2f} N "
+          f"({hit['peak'] / link_bound - 1:+.1%}), rigid-joint {rigid_bound:.2f} N ({rigid_bound / link_bound - 1:+.1%})")
+    assert link_bound * 0.999 <= hit["peak"] <= link_bound * above_link
+    assert hit["peak"] <= below_rigid * rigid_bound
 
 
 # ----------------------------------------------------- the whole geometry
