@@ -18,7 +18,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import elasticjoint as ej
-from elasticjoint import ElasticRobot, ModelError, ParameterError
+from elasticjoint import ElasticRobot, ParameterError
 from elasticjoint.bodies import (
     BODY_REGIONS,
     BodyContact,
@@ -31,7 +31,8 @@ from elasticjoint.bodies import (
     permissible_speed,
     reflected_mass,
 )
-from elasticjoint.sidecar import Payload
+from elasticjoint.errors import ModelError
+from elasticjoint.model.sidecar import Payload
 
 REL = 1e-9  # the target of the issue: against an independent computation
 

@@ -77,9 +77,9 @@ from numpy.typing import ArrayLike
 from scipy.linalg import solve_triangular
 
 from ..errors import ModelError, ParameterError
-from ..robot import ElasticRobot
-from ..sidecar import Payload
-from .contact import collision_model
+from ..model.robot import ElasticRobot
+from ..model.sidecar import Payload
+from .body_contact import collision_model
 from .regions import BodyRegion, body_region
 
 __all__ = [
