@@ -9,7 +9,7 @@ import numpy as np
 
 from elasticjoint import run_scenario
 from elasticjoint.bodies import Capsule, Obstacle
-from elasticjoint.bodies.scenarios import BodyScenario, run_body_scenarios
+from elasticjoint.bodies.scenarios import body_scenario, run_body_scenarios
 from elasticjoint.trajectories import ReportPath
 
 
@@ -18,7 +18,7 @@ def main() -> None:
     p, v = path.evaluate(2.0, 1)
     arm = Obstacle("forearm", Capsule(0.04, 0.25), tuple(p + 0.045 * v / np.linalg.norm(v)), (math.pi / 2, 0, 0),
                    region="forearm", kind="transient")
-    body = BodyScenario("forearm-30s", "3R, report path, free forearm, 30 s", "elbow3r", 30.0, arm)
+    body = body_scenario("forearm-30s", "3R, report path, free forearm, 30 s", "elbow3r", 30.0, arm)
     t0 = time.perf_counter()
     ideal = run_scenario("ideal")
     t_ideal = time.perf_counter() - t0

@@ -1,6 +1,6 @@
 """(e) ``elasticjoint reproduce --case all`` against eight MuJoCo loops of the same cases.
 
-The command's work, run in-process through ``elasticjoint.cli.reproduce``:
+The command's work, run in-process through ``elasticjoint.reproduction.reproduce``:
 the 8 cases of the report (30 s each: ideal, encoder noise, torque noise,
 no friction model, the four friction sweeps), each with sigma and its
 variants, the momentum residuals r and r_total, the post-processing of the
@@ -98,7 +98,7 @@ def run(quick: bool = False, subprocess_run: bool | None = None) -> Section:
     except ImportError as exc:
         sec.text(f"MuJoCo is not installed ({exc}): `pip install -e '.[bench]'`.")
         return sec
-    from elasticjoint.cli import reproduce
+    from elasticjoint.reproduction import reproduce
 
     repeat = 1 if quick else 2
     subprocess_run = (not quick) if subprocess_run is None else subprocess_run

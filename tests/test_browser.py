@@ -23,6 +23,9 @@ import pytest
 
 from elasticjoint import ElasticJointError, viz
 from elasticjoint.experiments import SCENARIOS, run_scenario
+from elasticjoint.viz import command as viz_command
+from elasticjoint.viz import common as viz_common
+from elasticjoint.viz import replay as viz_replay
 
 CHROMIUM = viz.find_chromium()
 
@@ -89,7 +92,7 @@ def test_replay_at_a_force_frame(page, tmp_path):
     assert m["red"].sum() > 200, m["red"].sum()  # the detector lamp (and the gauge's threshold tick)
     # the camera looks at the workspace from a distance that frames it
     cam = cap.status["camera"]
-    assert cam["fov"] == viz.CAMERA_FOV
+    assert cam["fov"] == viz_common.CAMERA_FOV
     assert 1.0 < np.linalg.norm(np.subtract(cam["position"], cam["target"])) < 5.0
 
 
@@ -97,7 +100,7 @@ def test_replay_before_the_contact(page, tmp_path):
     png = tmp_path / "t1.png"
     # the documented command (python -m elasticjoint.viz screenshot ...)
     w, h = SIZE
-    assert viz._main(["screenshot", str(page), str(png), "--time", "1.0", "--size", f"{w}x{h}"]) == 0
+    assert viz_command.main(["screenshot", str(page), str(png), "--time", "1.0", "--size", f"{w}x{h}"]) == 0
     m = masks(pixels(png))
     assert m["orange"].sum() > 0.03 * SIZE[0] * SIZE[1]
     assert m["blue"].sum() < 20  # no force acts at 1 s: the arrow is hidden
@@ -107,7 +110,7 @@ def test_replay_before_the_contact(page, tmp_path):
 def test_errors_are_caught(tmp_path):
     bad = tmp_path / "bad.html"
     bad.write_text(
-        viz._HEAD_SCRIPT
+        viz_replay.HEAD_SCRIPT
         + '<div id="elasticjoint-status" data-ready="0"></div>'
         + "<script>console.error('boom'); window.setTimeout(function () {"
         "  var el = document.getElementById('elasticjoint-status');"

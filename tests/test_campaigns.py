@@ -161,7 +161,7 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
     its threshold where the calibration runs exceed it far more often than the rate allows."""
     from scipy import stats
 
-    from elasticjoint.campaigns.threshold_calibration import _consistent
+    from elasticjoint.campaigns.threshold_calibration import consistent_with_rate
 
     rng = np.random.default_rng(3)
     n, R, k, w = 1, 300, 40, 0.25
@@ -170,13 +170,13 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
     run_peaks = mixture.reshape(R, k).max(axis=1)
     plain = fit_threshold(run_peaks, k * w, 1.0)  # the bare Gumbel fit of the runs' peaks
     expected = R * 1.0 * k * w / 3600
-    assert not _consistent(run_peaks, plain.threshold, expected)
+    assert not consistent_with_rate(run_peaks, plain.threshold, expected)
     cal = calibrate_thresholds(np.column_stack([mixture] * (1 + 3 * n)), ["sigma"], counts=[k] * R, n=n, rate_per_hour=1.0,
                     window=w, robot="x", case="y")
     d = cal.detectors["sigma"]
     eps = d.thresholds[0]
     assert eps > plain.threshold and d.method in ("gev", "empirical")
-    assert _consistent(run_peaks, eps, expected / d.cluster_size)
+    assert consistent_with_rate(run_peaks, eps, expected / d.cluster_size)
     if d.method == "empirical":  # exceeded by max(1, round(E)) runs, its rate the windows above it
         j = max(1, round(expected / d.cluster_size))
         assert eps == np.sort(run_peaks)[::-1][j]
@@ -193,11 +193,11 @@ def test_a_tail_its_own_runs_refute_is_replaced_by_a_heavier_one():
 def test_the_empirical_level_when_both_tails_are_refuted():
     """Run peaks no Gumbel or GEV fits (a few runs far above a tight bulk): the level is the run peak
     exceeded by max(1, round(E)) runs, its interval from the runs' bootstrap, its rate the windows above."""
-    from elasticjoint.campaigns.threshold_calibration import _checked_tail
+    from elasticjoint.campaigns.threshold_calibration import checked_tail
 
     Z = np.r_[np.linspace(1.0, 1.01, 290), [5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0, 13.0, 14.0]]
     fit = fit_threshold(Z, 10.0, 1.0)
-    checked, method = _checked_tail(fit, Z, 10.0, 1.0, seed=0, max_extrapolation=1000.0)
+    checked, method = checked_tail(fit, Z, 10.0, 1.0, seed=0, max_extrapolation=1000.0)
     assert method == "empirical" and checked.distribution == "empirical"
     assert checked.threshold == 13.0  # E = 300 * 10 / 3600 = 0.83 -> exceeded by 1 run
     assert checked.ci_low <= checked.threshold <= checked.ci_high

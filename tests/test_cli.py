@@ -28,7 +28,7 @@ PHASE_FIELDS = ("max_abs_sigma", "detected", "first_detection", "false_positive_
 @pytest.fixture(scope="module")
 def reproduced(tmp_path_factory):
     """(return code, output dir, stdout, the names run_scenarios was asked for)."""
-    import elasticjoint.experiments.run as experiments
+    import elasticjoint.reproduction.run as experiments
 
     out = tmp_path_factory.mktemp("reproduce")
     asked: list[str] = []

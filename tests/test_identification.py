@@ -166,12 +166,12 @@ def test_contact_points_in_the_ideal_run():
 
 
 def test_the_one_column_pseudo_inverse_is_numpys():
-    from elasticjoint.detection.identification import _pinv
+    from elasticjoint.detection.identification import stacked_pinv
 
     rng = np.random.default_rng(7)
     A = rng.standard_normal((401, 7, 1))
     A[3] = 0.0  # a zero column: pinv 0
-    np.testing.assert_allclose(_pinv(A), np.linalg.pinv(A), rtol=1e-13, atol=1e-15)
-    assert not _pinv(A)[3].any()
+    np.testing.assert_allclose(stacked_pinv(A), np.linalg.pinv(A), rtol=1e-13, atol=1e-15)
+    assert not stacked_pinv(A)[3].any()
     B = rng.standard_normal((5, 4, 3))
-    np.testing.assert_array_equal(_pinv(B), np.linalg.pinv(B))
+    np.testing.assert_array_equal(stacked_pinv(B), np.linalg.pinv(B))

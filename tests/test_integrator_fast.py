@@ -27,7 +27,7 @@ from elasticjoint.simulation.point_forces import (
     PointForceTorque,
     report_contacts,
 )
-from elasticjoint.simulation.result import _csv_text
+from elasticjoint.simulation.result import csv_text
 
 Q0 = np.array([0.3, 0.2, 0.5])
 STATE = State(Q0, np.array([1.0, 0.0, -1.0]), Q0 + np.array([0.01, -0.01, 0.02]), np.array([0.0, 0.5, 0.0]))
@@ -173,7 +173,7 @@ def test_csv_text_round_trips_floats(rng):
         "gap": np.where(rng.normal(size=50) > 0, np.nan, 1.5),
         "edge": np.array([0.0, -0.0, np.inf, -np.inf, 1e-300, 123456789012.5] * 8 + [0.1, 2.0]),
     }
-    text = _csv_text(cols)
+    text = csv_text(cols)
     lines = text.split("\n")
     assert lines[0] == '"t","x_1","flag","gap","edge"' and lines[-1] == "" and len(lines) == 52
     rows = [line.split(",") for line in lines[1:-1]]
@@ -190,7 +190,7 @@ def test_csv_text_round_trips_floats(rng):
         pd.read_csv(io.StringIO(text)), pd.DataFrame(cols), check_dtype=False, rtol=1e-15, atol=1e-300
     )
     # a name with a comma is quoted, and read back
-    assert list(pd.read_csv(io.StringIO(_csv_text({"a,b": np.zeros(2)}))).columns) == ["a,b"]
+    assert list(pd.read_csv(io.StringIO(csv_text({"a,b": np.zeros(2)}))).columns) == ["a,b"]
 
 
 def test_verlet_is_second_order_with_nonlinear_motor_friction(make_robot):

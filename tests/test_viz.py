@@ -24,6 +24,9 @@ from elasticjoint.cli import main as cli_main
 from elasticjoint.errors import LogFormatError
 from elasticjoint.experiments import SCENARIOS, run_scenario
 from elasticjoint.monitors import EnergyResidual
+from elasticjoint.viz import common as viz_common
+from elasticjoint.viz import live as viz_live
+from elasticjoint.viz import replay as viz_replay
 
 ORANGE = int(0.95 * 255) * 65536 + int(0.45 * 255) * 256 + int(0.10 * 255)  # the URDF's rgba
 ROBOT_VISUALS = "/meshcat/elasticjoint/robot/visuals/"
@@ -169,19 +172,19 @@ def test_detector_display_follows_the_collision_column(replay, run):
     _, commands = replay
     tracks, anim = animations(commands)
     fps = anim["animations"][0]["clip"]["fps"]
-    on = [(round(k["time"] / fps, 6), k["value"]) for k in tracks[viz._HUD + "/on"][".visible"]]
-    off = [(round(k["time"] / fps, 6), k["value"]) for k in tracks[viz._HUD + "/off"][".visible"]]
+    on = [(round(k["time"] / fps, 6), k["value"]) for k in tracks[viz_common.HUD + "/on"][".visible"]]
+    off = [(round(k["time"] / fps, 6), k["value"]) for k in tracks[viz_common.HUD + "/off"][".visible"]]
     t, col = run.result.t, run.result.columns["collision"]
     first = float(t[np.argmax(col > 0)])
     assert first == pytest.approx(3.002)
     assert on[0] == (0.0, False) and on[1] == (pytest.approx(first), True)
     assert off[0] == (0.0, True) and off[1] == (pytest.approx(first), False)
     lamp_colors = {
-        o["materials"][0]["color"] for p, o in objects(commands, viz._HUD).items() if p.endswith("lamp")
+        o["materials"][0]["color"] for p, o in objects(commands, viz_common.HUD).items() if p.endswith("lamp")
     }
     assert lamp_colors == {viz.DETECTED_COLOR, viz.IDLE_COLOR}
     # the |sigma| gauge is full-rate max per frame, relative to 3 eps
-    gauge = tracks[viz._HUD + "/gauge/fill"][".scale"]
+    gauge = tracks[viz_common.HUD + "/gauge/fill"][".scale"]
     assert max(k["value"][0] for k in gauge) > 0
 
 
@@ -202,7 +205,7 @@ def test_tool_tip_paths(replay, run):
 def test_threshold_option_recomputes_the_detection(run, tmp_path):
     path = viz.write_replay(run.result, tmp_path / "r.html", threshold=1e6)
     tracks, _ = animations(viz.scene_commands(path))
-    assert not any(k["value"] for k in tracks[viz._HUD + "/on"][".visible"])
+    assert not any(k["value"] for k in tracks[viz_common.HUD + "/on"][".visible"])
 
 
 # ---------------------------------------------------------------- logs and the CLI
@@ -239,7 +242,7 @@ def test_cli_replay_of_a_parquet_log(logs, parquet_log, tmp_path, capsys):
     assert {p: k for p, k in tracks.items() if p not in gauge} == {
         p: k for p, k in from_csv.items() if p not in gauge
     }
-    on = [k for k in tracks[viz._HUD + "/on"][".visible"] if k["value"]]
+    on = [k for k in tracks[viz_common.HUD + "/on"][".visible"] if k["value"]]
     assert on[0]["time"] / 20 == pytest.approx(3.002)
     # the Parquet log names its robot and its scenario's title
     text = (tmp_path / "parquet.html").read_text()
@@ -388,7 +391,7 @@ def test_pacing_follows_scaled_wall_clock():
     times = np.arange(0, 121) / 30.0  # 4 s at 30 frames per second
     fake = FakeClock()
     shown = []
-    for k in viz._paced(times, 2.0, fake.clock, fake.sleep):
+    for k in viz_live.paced(times, 2.0, fake.clock, fake.sleep):
         shown.append((k, fake.now))
     assert [k for k, _ in shown] == list(range(121))
     for k, at in shown:  # each frame when (t - t0) / speed has elapsed
@@ -399,7 +402,7 @@ def test_pacing_follows_scaled_wall_clock():
 def test_pacing_skips_frames_when_behind():
     times = np.arange(0, 121) / 30.0
     fake = FakeClock(lag=0.1)  # every clock reading costs 0.1 s: far slower than 30 fps
-    shown = list(viz._paced(times, 1.0, fake.clock, fake.sleep))
+    shown = list(viz_live.paced(times, 1.0, fake.clock, fake.sleep))
     assert shown[-1] == 120 and shown == sorted(set(shown))
     assert len(shown) < 40
     assert fake.now == pytest.approx(4.0, abs=0.35)  # still finishes on time
@@ -408,7 +411,7 @@ def test_pacing_skips_frames_when_behind():
 def test_play_into_a_given_visualizer(run):
     import meshcat
 
-    window = viz._RecordingWindow()
+    window = viz_replay.RecordingWindow()
     vis = meshcat.Visualizer(window=window)
     out = io.StringIO()
     with redirect_stdout(out):
@@ -444,7 +447,7 @@ def test_play_starts_meshcat_on_localhost(run, tmp_path):
         with redirect_stdout(io.StringIO()):
             assert viz.play(short, speed=3.0, wait=False) is vis
     finally:
-        viz._close_live()
+        viz_live.close_live()
 
 
 # ------------------------------------------------------------------------- imports

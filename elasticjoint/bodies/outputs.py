@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..experiments.scenario_run import ScenarioRun
 from .reactions import STATES
-from .scenarios import BodyRun
 
 __all__ = ["write_body_figures", "write_body_replay", "body_contact_table", "FIGURE_FORCES", "FIGURE_PEAKS"]
 
@@ -22,7 +22,7 @@ FIGURE_PEAKS = "body_contact_peaks.png"
 _COLORS = {"none": "#444444", "stop": "#1f77b4", "reflex": "#2ca02c", "float": "#ff7f0e", "retract": "#9467bd"}
 
 
-def write_body_figures(runs: Sequence[BodyRun], out: Path) -> list[Path]:
+def write_body_figures(runs: Sequence[ScenarioRun], out: Path) -> list[Path]:
     """Write :data:`FIGURE_FORCES` and :data:`FIGURE_PEAKS` into ``out``; return their paths."""
     from ..plotting.figure import figure_grid
 
@@ -31,11 +31,11 @@ def write_body_figures(runs: Sequence[BodyRun], out: Path) -> list[Path]:
     fig, axes = figure_grid(len(names), 1, figsize=(8, 2.6 * len(names)), layout="tight")
     for ax, name in zip(axes[:, 0], names, strict=True):
         mine = [r for r in runs if r.scenario.name == name]
-        starts = [r.contact.stats[0].first_contact for r in mine if r.contact.stats[0].first_contact is not None]
+        starts = [r.body.contact.stats[0].first_contact for r in mine if r.body.contact.stats[0].first_contact is not None]
         t0 = min(starts) if starts else 0.0
         for r in mine:
             f = r.result.signals["body"][:, 0]
-            ax.plot(r.result.t - t0, f, color=_COLORS.get(r.reaction), lw=1.2, label=r.reaction)
+            ax.plot(r.result.t - t0, f, color=_COLORS.get(r.scenario.reaction), lw=1.2, label=r.scenario.reaction)
         limit = mine[0].scenario.body.permissible_force
         ax.axhline(limit, color="red", ls="--", lw=1, label=f"permissible {limit:g} N")
         ax.set_xlim(-0.05, 1.5)
@@ -54,9 +54,9 @@ def write_body_figures(runs: Sequence[BodyRun], out: Path) -> list[Path]:
         limit = mine[0].scenario.body.permissible_force
         x0 = x
         for r in mine:
-            peak = r.contact.stats[0].peak_force
-            ax.bar(x, peak, color=_COLORS.get(r.reaction), width=0.8)
-            labels.append((x, r.reaction))
+            peak = r.body.contact.stats[0].peak_force
+            ax.bar(x, peak, color=_COLORS.get(r.scenario.reaction), width=0.8)
+            labels.append((x, r.scenario.reaction))
             x += 1.0
         ax.hlines(limit, x0 - 0.4, x - 0.6, color="red", ls="--", lw=1.2)
         region = mine[0].scenario.body.region.name  # type: ignore[union-attr]
@@ -72,10 +72,10 @@ def write_body_figures(runs: Sequence[BodyRun], out: Path) -> list[Path]:
     return [p1, p2]
 
 
-def _body_poses(run: BodyRun) -> list[tuple[str, Any, int, np.ndarray]]:
-    sig = run.result.signals["body"].reshape(run.result.t.size, len(run.scenario.obstacles), -1)
+def _body_poses(run: ScenarioRun) -> list[tuple[str, Any, int, np.ndarray]]:
+    sig = run.result.signals["body"].reshape(run.result.t.size, len(run.scenario.bodies), -1)
     out = []
-    for j, obs in enumerate(run.scenario.obstacles):
+    for j, obs in enumerate(run.scenario.bodies):
         poses = np.tile(np.eye(4), (run.result.t.size, 1, 1))
         poses[:, :3, :3] = obs.rotation
         poses[:, :3, 3] = sig[:, j, 7:10]
@@ -83,35 +83,35 @@ def _body_poses(run: BodyRun) -> list[tuple[str, Any, int, np.ndarray]]:
     return out
 
 
-def write_body_replay(run: BodyRun, html_path: Path, fps: float = 30.0) -> Path:
+def write_body_replay(run: ScenarioRun, html_path: Path, fps: float = 30.0) -> Path:
     """A self-contained HTML replay: the robot, the bodies, the contact force and the reaction state."""
     from ..viz.data import ReplayData
-    from ..viz.geometry import _intervals
+    from ..viz.geometry import intervals
     from ..viz.replay import write_replay
 
     res = run.result
-    sig = res.signals["body"].reshape(res.t.size, len(run.scenario.obstacles), -1)
+    sig = res.signals["body"].reshape(res.t.size, len(run.scenario.bodies), -1)
     contacts = {
         f"{obs.name}": (np.ascontiguousarray(sig[:, j, 4:7]), np.ascontiguousarray(-sig[:, j, 1:4]))
-        for j, obs in enumerate(run.scenario.obstacles)
+        for j, obs in enumerate(run.scenario.bodies)
     }
     reaction = res.signals["reaction"]
     state = reaction[:, 0].astype(int)
     labels = {
-        f"{run.reaction}: {STATES[s]}": _intervals(res.t, state == s) for s in range(len(STATES)) if np.any(state == s)
+        f"{run.scenario.reaction}: {STATES[s]}": intervals(res.t, state == s) for s in range(len(STATES)) if np.any(state == s)
     }
-    model, data = run.robot.model, run.robot.model.createData()
-    fid = run.robot.frame_id(run.robot.tip_frame)
+    model, data = run.body.robot.model, run.body.robot.model.createData()
+    fid = run.body.robot.frame_id(run.body.robot.tip_frame)
     tip = np.empty((res.t.size, 3))
     for k in range(res.t.size):
         pin.framesForwardKinematics(model, data, res.q[k])
         tip[k] = data.oMf[fid].translation
     rdata = ReplayData(
         t=res.t, q=res.q, detected=reaction[:, 1] > 0.5, tip=tip, contacts=contacts,
-        robot_name=run.robot.name, title=f"{run.scenario.name} / {run.reaction}",
+        robot_name=run.body.robot.name, title=f"{run.scenario.name} / {run.scenario.reaction}",
         bodies=_body_poses(run), labels=labels,
     )
-    return write_replay(rdata, html_path, robot=run.robot, fps=fps)
+    return write_replay(rdata, html_path, robot=run.body.robot, fps=fps)
 
 
 def _fmt(v: Any, spec: str) -> str:

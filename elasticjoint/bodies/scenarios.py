@@ -1,11 +1,12 @@
-"""The body-contact experiments: a robot, a task, a struck body, and each reaction.
+"""The body-contact experiments: a robot, a task, a struck body, and each reaction, as scenarios.
 
-A :class:`BodyScenario` is a robot moving along a task (the report's path for
-the 3R elbow, or a straight tool-tip path through waypoints) through the
-place of a body (:class:`~elasticjoint.bodies.obstacle.Obstacle`), with the
-objects around it (a table). :func:`run_body_scenarios` runs every scenario
-with every reaction as one :func:`~elasticjoint.simulation.simulate_runs`
-call (the runs of one robot are stepped together) and :meth:`BodyRun.row`
+A body-contact experiment is a :class:`~elasticjoint.experiments.scenario.Scenario`
+with compliant bodies (``bodies``: the struck body with its ISO/TS 15066 region,
+then objects such as a table) and a reaction: it runs through the one runner,
+:func:`~elasticjoint.experiments.run.run_scenarios`, like every scenario.
+:func:`body_scenario` builds one; :func:`run_body_scenarios` runs presets (or
+given scenarios) with every reaction in one call (the runs of one robot are
+stepped together); :func:`~elasticjoint.bodies.outcome.body_contact_row`
 summarises a run as a row of ``summary.json``'s ``"body_contact"`` list.
 
 The presets (:func:`body_scenarios`):
@@ -21,33 +22,28 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..model.loading import load_robot
-from ..model.robot import ElasticRobot
-from ..simulation.control import ControlGains, MotorPDController
-from ..simulation.gains import motor_pd_gains
-from ..simulation.loop import RunSpec, simulate_runs
-from ..simulation.result import SimulationResult
-from ..trajectories.cartesian import CartesianWaypointPath, cartesian_trajectory
-from ..trajectories.report_path import ReportPath, report_joint_trajectory
-from .body_contact import BodyContact, ContactLog
-from .classification import Classification, ClassificationRules, classify_run
+from ..experiments.run import run_scenarios
+from ..experiments.scenario import MomentumSettings, MonitorSettings, Scenario
+from ..experiments.scenario_run import ScenarioRun
+from ..simulation.control import ControlGains
+from ..simulation.point_forces import ContactSchedule
+from ..trajectories.cartesian import TipWaypoints
+from ..trajectories.report_path import ReportPath
+from .classification import ClassificationRules
 from .obstacle import Box, Capsule, Obstacle, Sphere
-from .reactions import REACTIONS, ReactionController, ReactionLog
+from .reactions import REACTIONS
 
 __all__ = [
-    "BodyScenario",
-    "BodyRun",
+    "body_scenario",
     "body_scenarios",
     "BODY_SCENARIO_NAMES",
     "DEFAULT_REACTIONS",
-    "prepare_body_run",
     "run_body_scenarios",
 ]
 
@@ -55,55 +51,69 @@ __all__ = [
 DEFAULT_REACTIONS = ("none", "stop", "reflex", "float")
 
 
-@dataclass(frozen=True)
-class BodyScenario:
-    """A body-contact experiment.
+def body_scenario(
+    name: str,
+    title: str,
+    robot: str,
+    duration: float,
+    body: Obstacle,
+    objects: Sequence[Obstacle] = (),
+    *,
+    tip: TipWaypoints | None = None,
+    bandwidth: float | None = None,
+    thresholds: Any = 0.5,
+    plant_step: float = 1e-4,
+    control_period: float = 1e-3,
+    links: Sequence[str] | None = None,
+    rules: ClassificationRules | None = None,
+    reaction: str | None = None,
+) -> Scenario:
+    """A body-contact experiment as a :class:`~elasticjoint.experiments.scenario.Scenario`.
 
-    Attributes:
+    Args:
         name: its key.
         title: one line for plots.
         robot: a catalogue name (:func:`~elasticjoint.model.loading.load_robot`).
         duration: simulated time [s].
-        body: the struck body (it has a body region).
+        body: the struck body (it needs a body region).
         objects: other obstacles (a table).
-        waypoints: ``(points (m, 3) [m], times (m,) [s])`` of the tool tip, or None for the report's path.
-        q_init: a configuration near the path's start (for its inverse kinematics).
-        bandwidth: the motor PD's bandwidth [rad/s] (:func:`~elasticjoint.simulation.gains.motor_pd_gains`),
-            or None for the report's gains (150 Nm/rad, 50 Nms/rad).
-        thresholds: the momentum residual's ``eps_j`` [Nm].
+        tip: the tool tip's waypoints, or None for the report's path (the 3R elbow).
+        bandwidth: the motor PD's bandwidth [rad/s]
+            (:func:`~elasticjoint.simulation.gains.motor_pd_gains`), or None for the report's gains
+            (150 Nm/rad, 50 Nms/rad).
+        thresholds: the reaction's momentum residual ``eps_j`` [Nm] (one value or one per joint).
         plant_step: [s].
         control_period: [s].
         links: the robot links whose collision geometry is tested (None: all that move).
+        rules: the classification's rules (None: the defaults).
+        reaction: one of :data:`~elasticjoint.bodies.reactions.REACTIONS`, or None (set it per run with
+            ``scenario.with_(reaction=...)``).
+
+    Raises:
+        ParameterError: the struck body has no body region.
     """
-
-    name: str
-    title: str
-    robot: str
-    duration: float
-    body: Obstacle
-    objects: tuple[Obstacle, ...] = ()
-    waypoints: tuple[tuple[tuple[float, float, float], ...], tuple[float, ...]] | None = None
-    q_init: tuple[float, ...] | None = None
-    bandwidth: float | None = None
-    thresholds: Any = 0.5
-    plant_step: float = 1e-4
-    control_period: float = 1e-3
-    links: tuple[str, ...] | None = None
-    rules: ClassificationRules = field(default_factory=ClassificationRules)
-
-    def __post_init__(self) -> None:
-        if self.body.region is None:
-            raise ParameterError("body", self.body.name, "the struck body needs a body region")
-
-    @property
-    def contact_kind(self) -> str:
-        """``"transient"`` (the body is free) or ``"clamped"``."""
-        return self.body.kind
-
-    @property
-    def obstacles(self) -> tuple[Obstacle, ...]:
-        """The body first, then the objects."""
-        return (self.body, *self.objects)
+    if body.region is None:
+        raise ParameterError("body", body.name, "the struck body needs a body region")
+    eps = tuple(float(x) for x in np.atleast_1d(np.asarray(thresholds, dtype=float)))
+    return Scenario(
+        name,
+        title,
+        duration=duration,
+        plant_step=plant_step,
+        control_period=control_period,
+        plant_friction="robot",
+        monitor=MonitorSettings(momentum=MomentumSettings(enabled=False, thresholds=eps)),
+        gains=ControlGains() if bandwidth is None else None,
+        gain_bandwidth=20.0 if bandwidth is None else float(bandwidth),
+        contacts=ContactSchedule(()),
+        phases=(),
+        robot=robot,
+        trajectory=tip,
+        bodies=(body, *objects),
+        body_links=None if links is None else tuple(links),
+        reaction=reaction,
+        classification=rules or ClassificationRules(),
+    )
 
 
 def _table(position: Sequence[float], size: Sequence[float] = (0.6, 0.6, 0.04)) -> Obstacle:
@@ -117,7 +127,7 @@ def _hand(position: Sequence[float], rpy: Sequence[float] = (0.0, 0.0, 0.0)) -> 
 
 
 @cache
-def body_scenarios() -> dict[str, BodyScenario]:
+def body_scenarios() -> dict[str, Scenario]:
     """The presets, by name (module docstring)."""
     path = ReportPath()
     # the forearm lies across the arc (along y), 4.5 cm ahead of where the tip is due at t = 2 s
@@ -131,31 +141,31 @@ def body_scenarios() -> dict[str, BodyScenario]:
     panda_tcp = (0.307, -0.25, 0.487)
     ur5_tool = (0.487, 0.109, 0.432)
     presets = (
-        BodyScenario(
+        body_scenario(
             "elbow3r-forearm", "3R, report path: the tip strikes a free forearm", "elbow3r", 4.0, forearm,
         ),
-        BodyScenario(
+        body_scenario(
             "elbow3r-hand-clamp", "3R: the tool presses a hand against a table", "elbow3r", 4.0,
             _hand((0.0, 0.6, 0.315)),
             (_table((0.0, 0.6, 0.28)),),
             # quickly above the hand, then slowly (at most 6 cm/s) 10 cm down through it
-            waypoints=((elbow_start, (0.0, 0.6, 0.42), (0.0, 0.6, 0.32)), (0.3, 1.0, 3.5)),
-            q_init=(math.pi / 2, 0.6, -1.6),
+            tip=TipWaypoints((elbow_start, (0.0, 0.6, 0.42), (0.0, 0.6, 0.32)), (0.3, 1.0, 3.5),
+                             (math.pi / 2, 0.6, -1.6)),
             bandwidth=40.0,
         ),
-        BodyScenario(
+        body_scenario(
             "panda-head", "Panda: the hand sweeps into a free head", "panda", 3.0,
             Obstacle("head", Sphere(0.09), (0.307, 0.13, 0.50), region="skull_forehead", kind="transient"),
-            waypoints=((panda_tcp, (0.307, 0.25, 0.487)), (0.5, 2.5)),
-            q_init=(0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
+            tip=TipWaypoints((panda_tcp, (0.307, 0.25, 0.487)), (0.5, 2.5),
+                             (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785)),
             bandwidth=20.0,
         ),
-        BodyScenario(
+        body_scenario(
             "ur5-hand-clamp", "UR5: the flange presses a hand against a table", "ur5", 4.0,
             _hand((0.487, 0.109, 0.315)),
             (_table((0.487, 0.109, 0.28)),),
-            waypoints=((ur5_tool, (0.487, 0.109, 0.40), (0.487, 0.109, 0.27)), (0.3, 1.0, 3.5)),
-            q_init=(0.0, -1.57, 1.57, -1.57, -1.57, 0.0),
+            tip=TipWaypoints((ur5_tool, (0.487, 0.109, 0.40), (0.487, 0.109, 0.27)), (0.3, 1.0, 3.5),
+                             (0.0, -1.57, 1.57, -1.57, -1.57, 0.0)),
             bandwidth=40.0,
         ),
     )
@@ -166,129 +176,24 @@ def body_scenarios() -> dict[str, BodyScenario]:
 BODY_SCENARIO_NAMES = ("elbow3r-forearm", "elbow3r-hand-clamp", "panda-head", "ur5-hand-clamp")
 
 
-@dataclass
-class BodyRun:
-    """One scenario with one reaction: its log, the contact, the controller and the verdict."""
-
-    scenario: BodyScenario
-    reaction: str
-    robot: ElasticRobot
-    result: SimulationResult
-    contact: BodyContact
-    controller: ReactionController
-    classification: Classification | None
-
-    def row(self) -> dict[str, Any]:
-        """The ``"body_contact"`` row of ``summary.json`` (module docstring of :mod:`elasticjoint.cli`)."""
-        s = self.scenario
-        st = self.contact.stats[0]
-        events = self.controller.events
-        first = events[0] if events else None
-        start = st.first_contact
-        detection_delay = None if (first is None or start is None) else first.detected - start
-        reaction_time = None if (first is None or first.reacted is None) else first.reacted - first.detected
-        permissible = float(s.body.permissible_force)  # type: ignore[arg-type]
-        signal = self.result.signals["body"]
-        force_at_detection = None
-        if first is not None:
-            k = int(round(first.detected / s.control_period))
-            force_at_detection = float(signal[k, 0])
-        k_body = s.body.contact_stiffness
-        onset = self.contact.onset[0]
-        impact_bound = None if onset is None else onset["speed"] * math.sqrt(onset["mass"] * k_body)
-        return {
-            "scenario": s.name,
-            "reaction": self.reaction,
-            "robot": self.robot.name,
-            "body_region": s.body.region.name,  # type: ignore[union-attr]
-            "contact_kind": s.contact_kind,
-            "peak_force": float(st.peak_force),
-            "detection_time": detection_delay,
-            "reaction_time": reaction_time,
-            "contact_duration": float(st.duration),
-            "energy_transferred": float(st.peak_work),
-            "permissible_force": permissible,
-            "within_limit": bool(st.peak_force <= permissible),
-            "classified_as": None if self.classification is None else self.classification.label,
-            "contact_start": start,
-            "detected_at": None if first is None else first.detected,
-            "force_at_detection": force_at_detection,
-            "approach_speed": None if onset is None else onset["speed"],
-            "effective_mass": None if onset is None else onset["mass"],
-            "impact_bound": impact_bound,
-            "peak_time": st.peak_time,
-            "episodes": st.episodes,
-            "events": len(events),
-            "outcome": None if first is None else first.outcome,
-        }
-
-
-def _trajectory(s: BodyScenario, robot: ElasticRobot, periods: int) -> Any:
-    times = np.arange(periods + 1) * s.control_period
-    if s.waypoints is None:
-        return report_joint_trajectory(times)
-    points, wtimes = s.waypoints
-    pts = np.asarray(points, dtype=float)
-    tw = np.asarray(wtimes, dtype=float)
-    # at rest at the first point before its time, and after the last one
-    pts = np.vstack([pts[:1], pts, pts[-1:]])
-    tw = np.concatenate([[0.0], tw, [max(s.duration, tw[-1] + s.control_period)]])
-    if tw[1] <= 0.0:
-        pts, tw = pts[1:], tw[1:]
-    path = CartesianWaypointPath(pts, tw)
-    return cartesian_trajectory(robot, path, np.asarray(s.q_init, dtype=float), duration=s.duration,
-                                period=s.control_period)
-
-
-def prepare_body_run(
-    s: BodyScenario, reaction: str, robot: ElasticRobot | None = None
-) -> tuple[RunSpec, BodyContact, ReactionController, ElasticRobot]:
-    """The simulation of ``s`` with ``reaction``: (spec, contact, controller, robot).
-
-    Raises:
-        ParameterError: an unknown reaction, or a plant step too large for the contact stiffness.
-    """
-    if reaction not in REACTIONS:
-        raise ParameterError("reaction", reaction, f"must be one of {REACTIONS}")
-    robot = robot or load_robot(s.robot)
-    periods = int(round(s.duration / s.control_period))
-    traj = _trajectory(s, robot, periods)
-    q0 = np.asarray(traj.q[0], dtype=float)
-    if s.bandwidth is None:
-        gains = ControlGains()
-    else:
-        gains = motor_pd_gains(robot, q0, bandwidth=s.bandwidth, control_period=s.control_period)
-    task = MotorPDController(robot, traj, gains)
-    controller = ReactionController(task, reaction, thresholds=s.thresholds)
-    contact = BodyContact(robot, s.obstacles, links=s.links, plant_step=s.plant_step, q0=q0)
-    spec = RunSpec(
-        robot=robot,
-        duration=s.duration,
-        initial_state=robot.equilibrium_state(q0),
-        controller=controller,
-        external=contact,
-        monitors=(ContactLog(contact), ReactionLog(controller)),
-        plant_step=s.plant_step,
-        control_period=s.control_period,
-        metadata={"scenario": s.name, "reaction": reaction, "title": s.title},
-    )
-    return spec, contact, controller, robot
-
-
 def run_body_scenarios(
     names: Sequence[str] | None = None,
     reactions: Sequence[str] = DEFAULT_REACTIONS,
     *,
     progress: bool = False,
-    scenarios: Sequence[BodyScenario] | None = None,
-) -> list[BodyRun]:
-    """Run every scenario with every reaction; the runs in scenario-major order.
+    scenarios: Sequence[Scenario] | None = None,
+) -> list[ScenarioRun]:
+    """Run every scenario with every reaction, through :func:`~elasticjoint.experiments.run.run_scenarios`;
+    the runs in scenario-major order (``run.scenario.reaction`` says which reaction).
 
     Args:
         names: preset names (default: all of :data:`BODY_SCENARIO_NAMES`).
         reactions: the reactions (default :data:`DEFAULT_REACTIONS`).
         progress: progress bars.
-        scenarios: scenarios to run instead of presets.
+        scenarios: scenarios with bodies to run instead of presets.
+
+    Raises:
+        ParameterError: an unknown preset or reaction (before anything runs).
     """
     presets = body_scenarios()
     if scenarios is None:
@@ -299,18 +204,7 @@ def run_body_scenarios(
             chosen.append(presets[name])
     else:
         chosen = list(scenarios)
-    robots: dict[str, ElasticRobot] = {}
-    prepared = []
-    for s in chosen:
-        robot = robots.setdefault(s.robot, load_robot(s.robot))
-        for reaction in reactions:
-            prepared.append((s, reaction, *prepare_body_run(s, reaction, robot)))
-    results = simulate_runs([p[2] for p in prepared], progress=progress)
-    runs = []
-    for (s, reaction, _, contact, controller, robot), result in zip(prepared, results, strict=True):
-        log = result.signals["reaction"]
-        r = log[:, 2:]
-        verdict = classify_run(robot, result.t, result.q, result.dq, r, controller.residual.thresholds,
-                               s.body.region, s.rules)  # type: ignore[arg-type]
-        runs.append(BodyRun(s, reaction, robot, result, contact, controller, verdict))
-    return runs
+    for reaction in reactions:
+        if reaction not in REACTIONS:
+            raise ParameterError("reaction", reaction, f"must be one of {REACTIONS}")
+    return run_scenarios([s.with_(reaction=r) for s in chosen for r in reactions], progress=progress)

@@ -231,7 +231,7 @@ METHODS = {
 }
 
 
-def _consistent(z: np.ndarray, level: float, expected: float) -> bool:
+def consistent_with_rate(z: np.ndarray, level: float, expected: float) -> bool:
     """True unless more of ``z`` exceed ``level`` than a Poisson count of mean ``expected`` gives
     with probability at least :data:`TAIL_CHECK_LEVEL`."""
     from scipy import stats
@@ -250,7 +250,7 @@ def _rate(fit: ThresholdFit, level: float, cluster: float) -> float:
     return float(dist.sf(level, *fit.params)) * 3600.0 * cluster / fit.window
 
 
-def _checked_tail(fit: ThresholdFit, Z: np.ndarray, block: float, rate: float, seed: int,
+def checked_tail(fit: ThresholdFit, Z: np.ndarray, block: float, rate: float, seed: int,
                   max_extrapolation: float) -> tuple[ThresholdFit, str]:
     """``fit``, or another level when the runs themselves refute it; with its method (:data:`METHODS`).
 
@@ -261,12 +261,12 @@ def _checked_tail(fit: ThresholdFit, Z: np.ndarray, block: float, rate: float, s
     interval from a seeded bootstrap of the runs).
     """
     expected = Z.size * rate * block / 3600.0
-    if _consistent(Z, fit.threshold, expected):
+    if consistent_with_rate(Z, fit.threshold, expected):
         return fit, fit.distribution
     if fit.distribution == "gumbel":
         gev = fit_threshold(Z, block, rate, distribution="gev", seed=seed, block="run",
                             max_extrapolation=max_extrapolation)
-        if _consistent(Z, gev.threshold, expected):
+        if consistent_with_rate(Z, gev.threshold, expected):
             return gev, "gev"
     j = min(max(1, int(round(expected))), Z.size - 1)
     level = float(np.sort(Z)[::-1][j])  # exceeded by j runs (ties aside)
@@ -434,7 +434,7 @@ def calibrate_thresholds(
             if fit.threshold < top:
                 cluster = cluster_size(list(z), level=fit.threshold)
                 fit = _runs_fit(Z, block, rate_per_hour, cluster, kw)
-            fit, method = _checked_tail(fit, Z, block, rate_per_hour / cluster, seed, max_extrapolation * cluster)
+            fit, method = checked_tail(fit, Z, block, rate_per_hour / cluster, seed, max_extrapolation * cluster)
             if method == "empirical":
                 rate = float(np.count_nonzero(z > fit.threshold)) * 3600.0 / (R * block)
             else:

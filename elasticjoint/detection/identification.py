@@ -197,7 +197,7 @@ def _basis(direction: Any, axis_world: np.ndarray) -> tuple[np.ndarray, str]:
     return (e / np.linalg.norm(e))[:, None], "direction"
 
 
-def _pinv(A: np.ndarray) -> np.ndarray:
+def stacked_pinv(A: np.ndarray) -> np.ndarray:
     """``numpy.linalg.pinv`` of a stack of (n, m) matrices; for m = 1 (one column) its closed form
     ``a^T / (a^T a)`` (0 for a zero column), the same numbers without an SVD per matrix."""
     if A.shape[-1] != 1:
@@ -252,7 +252,7 @@ def locate_contact(
     A0, A1 = J0.T @ E, J1.T @ E  # (n, m)
     d = np.linspace(0.0, L, int(points))
     A = A0[None] + d[:, None, None] * A1[None]  # (P, n, m)
-    coeff = np.einsum("pij,pj->pi", _pinv(A), np.broadcast_to(r, (d.size, r.size)))
+    coeff = np.einsum("pij,pj->pi", stacked_pinv(A), np.broadcast_to(r, (d.size, r.size)))
     rho = np.linalg.norm(np.einsum("pij,pj->pi", A, coeff) - r, axis=1)
     i = int(np.argmin(rho))
     d_hat = float(d[i])

@@ -68,8 +68,11 @@ class PreparedRun:
         plant: the simulated robot (the scenario's robot with its motor friction).
         trajectory: the desired joint trajectory on the control grid.
         contacts: the contact schedule bound to the plant.
-        monitors: the monitors logged (energy residuals, then momentum residuals).
+        monitors: the monitors logged (energy residuals, momentum residuals, then the body contact's and
+            the reaction's logs).
         spec: the simulation, for :func:`~elasticjoint.simulation.simulate_runs`.
+        controller: the controller (the task's PD law, or the reaction controller around it).
+        body_contact: the compliant bodies' contact model (None without bodies).
     """
 
     scenario: Scenario
@@ -78,6 +81,8 @@ class PreparedRun:
     contacts: BoundSchedule
     monitors: tuple[Any, ...]
     spec: RunSpec
+    controller: Any = None
+    body_contact: Any = None
 
 
 # ------------------------------------------------------------------ the plant
@@ -199,6 +204,8 @@ def _trajectory(s: Scenario, plant: ElasticRobot, periods: int) -> Any:
         times = np.arange(periods + 1) * s.control_period
         return report_joint_trajectory(times, order=3 if s.feedforward == "full" else 2)
     traj = s.trajectory
+    if callable(getattr(traj, "plan", None)):  # a task planned for the plant (e.g. TipWaypoints)
+        traj = traj.plan(plant, s.duration, s.control_period)
     t = np.asarray(traj.t, dtype=float)
     if t.size < 2 or abs(t[0]) > 1e-12:
         raise ParameterError("trajectory.t", t[:2], "must be a grid of at least two times starting at 0")
@@ -244,25 +251,54 @@ def prepare_run(
     plant = _plant(_base_robot(s, robot, {} if _loaded is None else _loaded), s)
     traj = _trajectory(s, plant, periods)
     if s.gains is None:
-        gains: ControlGains = motor_pd_gains(plant, np.asarray(traj.q[0], dtype=float), control_period=s.control_period)
+        gains: ControlGains = motor_pd_gains(plant, np.asarray(traj.q[0], dtype=float), bandwidth=s.gain_bandwidth,
+                                             control_period=s.control_period)
         s = s.with_(gains=gains)
-    controller = MotorPDController(plant, traj, s.gains, s.feedforward)
-    monitors = tuple(build_monitors(s, plant))
+    controller: Any = MotorPDController(plant, traj, s.gains, s.feedforward)
+    monitors = build_monitors(s, plant)
     schedule = s.contacts.bind(plant)
+    external: Any = schedule
+    body_contact = None
+    if s.reaction is not None:
+        from ..bodies.reactions import REACTIONS, ReactionController
+
+        if s.reaction not in REACTIONS:
+            raise ParameterError("reaction", s.reaction, f"must be None or one of {REACTIONS}")
+        mm = s.monitor.momentum
+        residual = MomentumResidual(plant, mm.gain, thresholds=mm.threshold_array(plant.n))
+        controller = ReactionController(controller, s.reaction, residual)
+    if s.bodies:
+        from ..bodies.body_contact import BodyContact, ContactLog
+
+        if len(s.contacts):
+            raise ParameterError("contacts", [c.label or c.link for c in s.contacts],
+                                 "a scenario with compliant bodies takes its contact forces from them: give no point forces")
+        if s.bodies[0].region is None:
+            raise ParameterError("bodies", s.bodies[0].name, "the struck body (the first) needs a body region")
+        body_contact = BodyContact(plant, s.bodies, links=s.body_links, plant_step=s.plant_step,
+                                   q0=np.asarray(traj.q[0], dtype=float))
+        external = body_contact
+        monitors.append(ContactLog(body_contact))
+    if s.reaction is not None:
+        from ..bodies.reactions import ReactionLog
+
+        monitors.append(ReactionLog(controller))
+    metadata = {"scenario": s.name, "title": s.title, **({"reaction": s.reaction} if s.reaction else {}),
+                **dict(s.metadata)}
     spec = RunSpec(
         robot=plant,
         duration=s.duration,
         initial_state=s.initial_state if s.initial_state is not None else plant.equilibrium_state(traj.q[0]),
         controller=controller,
-        external=schedule,
+        external=external,
         sensors=s.sensors,
-        monitors=monitors,
+        monitors=tuple(monitors),
         plant_step=s.plant_step,
         control_period=s.control_period,
-        metadata={"scenario": s.name, "title": s.title, **dict(s.metadata)},
+        metadata=metadata,
         integrator=s.integrator,
     )
-    return PreparedRun(s, plant, traj, schedule, monitors, spec)
+    return PreparedRun(s, plant, traj, schedule, tuple(monitors), spec, controller, body_contact)
 
 
 def finish_run(prepared: PreparedRun, result: SimulationResult) -> ScenarioRun:
@@ -285,7 +321,12 @@ def finish_run(prepared: PreparedRun, result: SimulationResult) -> ScenarioRun:
     if any(isinstance(m, MomentumResidual) for m in prepared.monitors):
         f_hat = add_momentum_columns(result, plant, s.monitor.momentum)
         momentum = summarize_momentum(result, s, plant, f_hat)
-    return ScenarioRun(s, result, events, phases, contacts, momentum, variants)
+    body = None
+    if prepared.body_contact is not None:
+        from ..bodies.outcome import body_outcome
+
+        body = body_outcome(s, plant, result, prepared.body_contact, prepared.controller)
+    return ScenarioRun(s, result, events, phases, contacts, momentum, variants, body)
 
 
 def run_scenarios(

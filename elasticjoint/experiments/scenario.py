@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,10 @@ from ..model.robot import ElasticRobot, State
 from ..simulation.control import ControlGains
 from ..simulation.point_forces import ContactSchedule, report_contacts
 from ..simulation.sensors import SensorModel
+
+if TYPE_CHECKING:
+    from ..bodies.classification import ClassificationRules
+    from ..bodies.obstacle import Obstacle
 
 __all__ = ["Phase", "PHASES", "MomentumSettings", "MonitorSettings", "Scenario", "DEFAULT_ROBOT"]
 
@@ -197,6 +201,19 @@ class Scenario:
         torque_limit: the plant's motor torque saturation: ``"robot"`` (the
             robot's own, default), None (none), ``"urdf"`` (the URDF's effort
             limits) or a number [Nm] or one per joint.
+        gain_bandwidth: the motor PD's bandwidth [rad/s] when ``gains`` is None
+            (:func:`~elasticjoint.simulation.gains.motor_pd_gains`).
+        bodies: compliant bodies the robot may touch
+            (:class:`~elasticjoint.bodies.obstacle.Obstacle`): the struck body
+            (with a body region) first, then objects such as a table; their
+            contact forces are the plant's external torque
+            (:class:`~elasticjoint.bodies.body_contact.BodyContact`).
+        body_links: the links whose collision geometry meets the bodies (None: all that move).
+        reaction: None (the task controller alone) or one of
+            :data:`~elasticjoint.bodies.reactions.REACTIONS`: the task runs inside a
+            :class:`~elasticjoint.bodies.reactions.ReactionController` whose momentum
+            residual has ``monitor.momentum``'s gain and thresholds.
+        classification: the rules that classify a body contact (default rules when None).
     """
 
     name: str
@@ -219,6 +236,21 @@ class Scenario:
     integrator: str = "euler"
     metadata: Mapping[str, Any] = field(default_factory=dict)
     torque_limit: Any = "robot"
+    gain_bandwidth: float = 20.0
+    bodies: tuple[Obstacle, ...] = ()
+    body_links: tuple[str, ...] | None = None
+    reaction: str | None = None
+    classification: ClassificationRules | None = None
+
+    @property
+    def body(self) -> Obstacle | None:
+        """The struck body (the first of :attr:`bodies`), or None."""
+        return self.bodies[0] if self.bodies else None
+
+    @property
+    def contact_kind(self) -> str | None:
+        """``"transient"`` (the struck body is free), ``"clamped"``, or None without bodies."""
+        return None if not self.bodies else self.bodies[0].kind
 
     def with_(self, **changes: Any) -> Scenario:
         """A copy with some fields changed."""
@@ -246,6 +278,8 @@ class Scenario:
             "trajectory": "report" if self.trajectory is None else dict(info or {"kind": type(self.trajectory).__name__}),
             "integrator": self.integrator,
             "torque_limit": self.torque_limit if isinstance(self.torque_limit, (str, type(None))) else _plain(self.torque_limit),
+            **({"bodies": [b.name for b in self.bodies]} if self.bodies else {}),
+            **({"reaction": self.reaction} if self.reaction is not None else {}),
         }
 
 

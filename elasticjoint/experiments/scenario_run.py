@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from ..detection.events import Event
 from ..errors import ParameterError
 from ..simulation.result import SimulationResult
 from .scenario import Scenario
+
+if TYPE_CHECKING:
+    from ..bodies.outcome import BodyOutcome
 
 __all__ = ["PhaseSummary", "ContactSummary", "MomentumSummary", "ScenarioRun", "MAX_EVENTS_LISTED"]
 
@@ -178,6 +181,8 @@ class ScenarioRun:
         contacts: one :class:`ContactSummary` per contact, in schedule order.
         momentum: the :class:`MomentumSummary`, or None without the momentum residual.
         variants: per further energy residual (``sigma_*``), max ``|value|`` and false-positive time.
+        body: with compliant bodies, the :class:`~elasticjoint.bodies.outcome.BodyOutcome` (the contact,
+            the reaction controller and the classification); None otherwise.
     """
 
     scenario: Scenario
@@ -187,6 +192,7 @@ class ScenarioRun:
     contacts: tuple[ContactSummary, ...] = ()
     momentum: MomentumSummary | None = None
     variants: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    body: BodyOutcome | None = None
 
     @property
     def name(self) -> str:

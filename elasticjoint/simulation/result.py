@@ -410,7 +410,7 @@ def _write_csv(columns: Mapping[str, np.ndarray], sink: Any, batch_rows: int = C
             writer.write_table(_arrow_table({k: v[i : i + batch_rows] for k, v in columns.items()}, nan_as_null=True))
 
 
-def _csv_text(columns: Mapping[str, np.ndarray]) -> str:
+def csv_text(columns: Mapping[str, np.ndarray]) -> str:
     """The CSV text :meth:`SimulationResult.to_csv` writes for these 1-D columns, in memory."""
     import pyarrow as pa
 

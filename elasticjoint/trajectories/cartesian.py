@@ -35,9 +35,9 @@ import pinocchio as pin
 
 from ..errors import ParameterError
 from ..model.robot import ElasticRobot
-from .joint import PlannedTrajectory, WaypointSpline, _check_limits, _grid
+from .joint import PlannedTrajectory, WaypointSpline, control_grid, refuse_limit_violations
 
-__all__ = ["CartesianWaypointPath", "inverse_kinematics", "cartesian_trajectory"]
+__all__ = ["CartesianWaypointPath", "TipWaypoints", "inverse_kinematics", "cartesian_trajectory"]
 
 ArrayLike = Any
 
@@ -282,7 +282,7 @@ def cartesian_trajectory(
         if times is None:
             raise ParameterError("duration", None, "give the duration: the path has no waypoint times")
         duration = float(np.asarray(times)[-1])
-    t = _grid(period, float(duration))
+    t = control_grid(period, float(duration))
     h = float(period)
     q0 = _solve_ik(point, np.asarray(path.evaluate(t[:1], 0)[0][0], dtype=float),
                    robot._vector("q_init", q_init).copy(), None, 0.5, damping, 1e-12, 1000)
@@ -333,7 +333,7 @@ def cartesian_trajectory(
         d3q = np.zeros_like(ddq)
         d4q = np.zeros_like(ddq)
     if check_limits:
-        _check_limits(robot, q, t, "at t =", "or check_limits=False")
+        refuse_limit_violations(robot, q, t, "at t =", "or check_limits=False")
     sampler = _hermite_sampler(t, q, dq, ddq, d3q, d4q)
     info = {
         "kind": "cartesian",
@@ -349,6 +349,38 @@ def cartesian_trajectory(
         info["points"] = np.asarray(path.points).tolist()
         info["times"] = np.asarray(path.times).tolist()
     return PlannedTrajectory(t, q, dq, ddq, d3q, d4q, sampler=sampler, info=info)
+
+
+@dataclass(frozen=True)
+class TipWaypoints:
+    """A tool-tip task as data, planned for a robot when a run is prepared.
+
+    The tip rests at the first point until its time, moves through the
+    points along straight segments (:class:`CartesianWaypointPath`) and rests
+    at the last one until the end of the run; :meth:`plan` solves the inverse
+    kinematics from ``q_init`` (:func:`cartesian_trajectory`).
+
+    Attributes:
+        points: the tool tip's positions in the world [m], ``(m, 3)``.
+        times: the arrival times [s], strictly increasing.
+        q_init: a configuration near the first point, where the inverse kinematics starts [rad or m].
+    """
+
+    points: tuple[tuple[float, float, float], ...]
+    times: tuple[float, ...]
+    q_init: tuple[float, ...]
+
+    def plan(self, robot: ElasticRobot, duration: float, period: float) -> PlannedTrajectory:
+        """The joint trajectory of ``robot`` on the control grid of ``period`` [s] over ``duration`` [s]."""
+        pts = np.asarray(self.points, dtype=float)
+        tw = np.asarray(self.times, dtype=float)
+        # at rest at the first point before its time, and after the last one
+        pts = np.vstack([pts[:1], pts, pts[-1:]])
+        tw = np.concatenate([[0.0], tw, [max(duration, tw[-1] + period)]])
+        if tw[1] <= 0.0:
+            pts, tw = pts[1:], tw[1:]
+        return cartesian_trajectory(robot, CartesianWaypointPath(pts, tw), np.asarray(self.q_init, dtype=float),
+                                    duration=duration, period=period)
 
 
 def _hermite_sampler(t: np.ndarray, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray,

@@ -70,7 +70,7 @@ def _times_1d(times: ArrayLike, name: str = "times") -> np.ndarray:
     return arr
 
 
-def _grid(period: float, duration: float) -> np.ndarray:
+def control_grid(period: float, duration: float) -> np.ndarray:
     _, periods = check_rates(period, period, duration)
     return np.arange(periods + 1) * float(period)
 
@@ -315,7 +315,7 @@ def joint_trajectory(
     if robot is not None:
         if spline.dim != robot.n:
             raise ParameterError("waypoints", spline.points.shape, f"robot {robot.name!r} has {robot.n} joints")
-        _check_limits(robot, spline.points, spline.times, "waypoint at", "or give no robot")
+        refuse_limit_violations(robot, spline.points, spline.times, "waypoint at", "or give no robot")
     T = float(spline.times[-1]) if duration is None else float(duration)
 
     def sampler(tt: np.ndarray, order: int) -> tuple[np.ndarray, ...]:
@@ -324,7 +324,7 @@ def joint_trajectory(
     info = {"kind": "joint waypoints", "law": law, "waypoints": spline.points.tolist(), "times": spline.times.tolist()}
     if not tabulate:
         return SampledTrajectory(sampler, float(period), T, 4, info)
-    t = _grid(period, T)
+    t = control_grid(period, T)
     parts = sampler(t, 4)
     return PlannedTrajectory(t, *parts, sampler=sampler, info=info)
 
@@ -352,7 +352,7 @@ def _limit_violations(robot: ElasticRobot, q: np.ndarray, t: np.ndarray) -> list
     return out
 
 
-def _check_limits(robot: ElasticRobot, q: np.ndarray, t: np.ndarray, where: str, hint: str) -> None:
+def refuse_limit_violations(robot: ElasticRobot, q: np.ndarray, t: np.ndarray, where: str, hint: str) -> None:
     bad = _limit_violations(robot, q, t)
     if bad:
         b = bad[0]

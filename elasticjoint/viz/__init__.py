@@ -53,49 +53,25 @@ Meshcat is imported only when one of these functions runs: ``import
 elasticjoint`` (and ``import elasticjoint.viz``) never loads it.
 """
 
-# The public names, and (``X as X``) private ones that were reachable as elasticjoint.viz.X
-# before the module became a package (tests use some of them).
-from .browser import CHROMIUM_FLAGS, BrowserCapture, capture_page, find_chromium, screenshot
-from .command import _main as _main
-from .common import _HUD as _HUD
-from .common import (
-    CAMERA_FOV,
-    DESIRED_COLOR,
-    DETECTED_COLOR,
-    FORCE_COLOR,
-    IDLE_COLOR,
-    MIN_DETECTION_DISPLAY,
-    TRACE_COLOR,
-)
-from .common import GAUGE_COLOR as GAUGE_COLOR
-from .common import _meshcat as _meshcat
+from .browser import capture_page, find_chromium, screenshot
+from .common import DESIRED_COLOR, DETECTED_COLOR, FORCE_COLOR, IDLE_COLOR, TRACE_COLOR
 from .data import ReplayData, load_replay_data
-from .live import _close_live as _close_live
-from .live import _live_visualizer as _live_visualizer
-from .live import _paced as _paced
 from .live import play
-from .replay import _HEAD_SCRIPT as _HEAD_SCRIPT
-from .replay import _RecordingWindow as _RecordingWindow
 from .replay import replay_command, scene_commands, write_replay
-from .scene import _Scene as _Scene
 
 __all__ = [
-    "ReplayData",
-    "load_replay_data",
     "write_replay",
     "replay_command",
     "play",
-    "find_chromium",
-    "BrowserCapture",
-    "capture_page",
-    "screenshot",
+    "ReplayData",
+    "load_replay_data",
     "scene_commands",
+    "screenshot",
+    "capture_page",
+    "find_chromium",
     "FORCE_COLOR",
     "DESIRED_COLOR",
     "TRACE_COLOR",
     "DETECTED_COLOR",
     "IDLE_COLOR",
-    "MIN_DETECTION_DISPLAY",
-    "CAMERA_FOV",
-    "CHROMIUM_FLAGS",
 ]

@@ -2,6 +2,6 @@
 
 import sys
 
-from .command import _main
+from .command import main
 
-sys.exit(_main())
+sys.exit(main())

@@ -12,7 +12,7 @@ from .browser import screenshot
 from .replay import replay_command
 
 
-def _main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(

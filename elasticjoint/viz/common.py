@@ -26,15 +26,15 @@ _MESHCAT_HINT = (
 )
 
 # Paths in the Meshcat scene tree.
-_ROOT = "/meshcat/elasticjoint"
-_ROBOT = "elasticjoint/robot"  # pinocchio's root node name, relative to /meshcat
-_FORCES = _ROOT + "/forces"
-_TIP = _ROOT + "/tip"
-_CAMERA = "/Cameras/default/rotated/<object>"
-_HUD = _CAMERA + "/elasticjoint_detector"
+ROOT = "/meshcat/elasticjoint"
+ROBOT = "elasticjoint/robot"  # pinocchio's root node name, relative to /meshcat
+FORCES = ROOT + "/forces"
+TIP = ROOT + "/tip"
+CAMERA = "/Cameras/default/rotated/<object>"
+HUD = CAMERA + "/elasticjoint_detector"
 
 
-def _meshcat() -> Any:
+def meshcat_module() -> Any:
     """Import meshcat (and its geometry module) or raise ImportError saying what to install."""
     import warnings
 
@@ -51,8 +51,8 @@ def _meshcat() -> Any:
     return meshcat
 
 
-def _pinocchio_meshcat_visualizer() -> Any:
-    _meshcat()
+def pinocchio_meshcat_visualizer() -> Any:
+    meshcat_module()
     try:
         from pinocchio.visualize import MeshcatVisualizer
     except ImportError as exc:  # pragma: no cover - depends on the environment

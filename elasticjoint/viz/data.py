@@ -106,7 +106,7 @@ def _log_meta(header: Mapping[str, Any] | None) -> dict[str, Any]:
     }
 
 
-def _log_robot_name(path: Path) -> str | None:
+def log_robot_name(path: Path) -> str | None:
     """The robot a Parquet or NPZ log names (None for a CSV log, which names none)."""
     suffix = path.suffix.lower()
     if suffix == ".npz":
@@ -306,7 +306,7 @@ def _resolve_robot(robot: Any, meta: Mapping[str, Any]) -> Any:
     return load_robot(robot or meta.get("robot_name") or "elbow3r")
 
 
-def _prepare(source: Any, robot: Any, threshold: float | None) -> tuple[ReplayData, Any]:
+def prepare_replay(source: Any, robot: Any, threshold: float | None) -> tuple[ReplayData, Any]:
     if isinstance(source, ReplayData):  # already what a replay draws
         return source, _resolve_robot(robot if robot is not None else source.robot_name, {})
     read = _columns_of(source)

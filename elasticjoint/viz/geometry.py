@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 
-def _rot_y_to(direction: np.ndarray) -> np.ndarray:
+def rot_y_to(direction: np.ndarray) -> np.ndarray:
     """A rotation matrix taking +y (Three.js cylinders' axis) to the unit vector ``direction``."""
     y = np.array([0.0, 1.0, 0.0])
     d = direction / np.linalg.norm(direction)
@@ -21,7 +21,7 @@ def _rot_y_to(direction: np.ndarray) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
 
 
-def _homogeneous(
+def homogeneous(
     R: np.ndarray | None = None, p: Sequence[float] | np.ndarray = (0.0, 0.0, 0.0)
 ) -> np.ndarray:
     T = np.eye(4)
@@ -31,7 +31,7 @@ def _homogeneous(
     return T
 
 
-def _decimate(points: np.ndarray, spacing: float) -> np.ndarray:
+def decimate(points: np.ndarray, spacing: float) -> np.ndarray:
     """Indices of a polyline's points at least ``spacing`` apart (first and last kept)."""
     keep = [0]
     last = points[0]
@@ -44,7 +44,7 @@ def _decimate(points: np.ndarray, spacing: float) -> np.ndarray:
     return np.asarray(keep)
 
 
-def _tube(points: np.ndarray, radius: float, sides: int = 8) -> tuple[np.ndarray, np.ndarray] | None:
+def tube_mesh(points: np.ndarray, radius: float, sides: int = 8) -> tuple[np.ndarray, np.ndarray] | None:
     """Vertices and faces of a tube along a polyline (parallel-transport frames)."""
     pts = [points[0]]
     for p in points[1:]:
@@ -77,7 +77,7 @@ def _tube(points: np.ndarray, radius: float, sides: int = 8) -> tuple[np.ndarray
     return verts.astype(np.float32), np.asarray(faces, dtype=np.uint32)
 
 
-def _intervals(t: np.ndarray, on: np.ndarray, hold: float = 0.0) -> list[tuple[float, float]]:
+def intervals(t: np.ndarray, on: np.ndarray, hold: float = 0.0) -> list[tuple[float, float]]:
     """Intervals [start, end) of the samples where ``on``; each lasts at least ``hold``; merged."""
     on = np.asarray(on, dtype=bool)
     if not on.any():
@@ -96,17 +96,17 @@ def _intervals(t: np.ndarray, on: np.ndarray, hold: float = 0.0) -> list[tuple[f
     return out
 
 
-def _visible_at(intervals: Sequence[tuple[float, float]], t: float) -> bool:
+def visible_at(intervals: Sequence[tuple[float, float]], t: float) -> bool:
     return any(a <= t < b for a, b in intervals)
 
 
-def _nice_step(x: float) -> float:
+def nice_step(x: float) -> float:
     """1, 2 or 5 times a power of ten, the first >= x."""
     p = 10.0 ** math.floor(math.log10(x))
     return next(m * p for m in (1.0, 2.0, 5.0, 10.0) if m * p >= x - 1e-12)
 
 
-def _frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
+def frame_indices(t: np.ndarray, fps: float) -> np.ndarray:
     """Sample indices of the frames: about ``fps`` per simulated second, first and last included."""
     span = float(t[-1] - t[0])
     count = max(int(math.floor(span * fps + 1e-9)) + 1, 1)

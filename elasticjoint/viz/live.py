@@ -11,16 +11,16 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from .common import _meshcat
-from .data import _prepare
-from .scene import _Scene
+from .common import meshcat_module
+from .data import prepare_replay
+from .scene import Scene
 
 _LIVE: dict[str, Any] = {}
 
 
-def _live_visualizer() -> Any:
+def live_visualizer() -> Any:
     """A Meshcat server on 127.0.0.1 (started once per process) and a client for it."""
-    mc = _meshcat()
+    mc = meshcat_module()
     vis = _LIVE.get("vis")
     if vis is None:
         vis = mc.Visualizer()
@@ -28,7 +28,7 @@ def _live_visualizer() -> Any:
     return vis
 
 
-def _close_live() -> None:
+def close_live() -> None:
     vis = _LIVE.pop("vis", None)
     if vis is None:
         return
@@ -42,7 +42,7 @@ def _close_live() -> None:
         proc.wait()
 
 
-def _paced(
+def paced(
     times: np.ndarray,
     speed: float,
     clock: Callable[[], float] = _time.perf_counter,
@@ -103,11 +103,11 @@ def play(
     """
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
         raise ParameterError("speed", speed, "must be a positive playback speed")
-    _meshcat()
-    data, robot_obj = _prepare(run_or_result, robot, threshold)
-    scene = _Scene(data, robot_obj, fps=fps)
+    meshcat_module()
+    data, robot_obj = prepare_replay(run_or_result, robot, threshold)
+    scene = Scene(data, robot_obj, fps=fps)
     if vis is None:
-        vis = _live_visualizer()
+        vis = live_visualizer()
     url = vis.url() if hasattr(vis, "url") else None
     span = float(data.t[-1] - data.t[0])
     print(
@@ -127,9 +127,9 @@ def play(
             vis.wait()
         except KeyboardInterrupt:
             print("elasticjoint: live view skipped", flush=True)
-            _close_live()
+            close_live()
             return None
     sent: dict[str, Any] = {}
-    for k in _paced(scene.times, speed):
+    for k in paced(scene.times, speed):
         scene.apply_frame(vis, k, sent)
     return vis

@@ -7,10 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from .common import _meshcat
+from .common import meshcat_module
 
 
-class _FacingDisc:
+class FacingDisc:
     """A flat disc facing the camera (a Three.js CircleGeometry lies in its xy plane)."""
 
     def __init__(self, radius: float) -> None:
@@ -40,12 +40,12 @@ class _RawSetObject:
         return {"type": "set_object", "object": self.obj.lower(), "path": self.path.lower()}
 
 
-def _set_raw(vis: Any, path: str, obj: Any) -> None:
+def set_raw(vis: Any, path: str, obj: Any) -> None:
     node = vis[path]
     node.window.send(_RawSetObject(obj, node.path))
 
 
-class _RawMaterial:
+class RawMaterial:
     """A Three.js material given by its JSON fields (for depthTest and SpriteMaterial)."""
 
     field = "materials"
@@ -66,11 +66,11 @@ class _RawMaterial:
         return self.uuid
 
 
-class _OnTop:
+class OnTop:
     """A mesh drawn over everything else (HUD), with a render order."""
 
     def __init__(self, geometry: Any, material: Any, order: int = 10) -> None:
-        mg = _meshcat().geometry
+        mg = meshcat_module().geometry
         self.inner = mg.Mesh(geometry, material)
         self.order = order
 
@@ -134,13 +134,13 @@ class _TextTexture:
         return self.uuid
 
 
-def _text_width(text: str, font_size: int) -> float:
+def text_width(text: str, font_size: int) -> float:
     """Rough width of ``text`` in canvas pixels (sans-serif), at most the canvas' 256."""
     wide = sum(0.72 if c.isupper() else 0.3 if c in " il|()." else 0.56 for c in text)
     return min(256.0, wide * font_size)
 
 
-def _text_sprite(text: str, width: float, font_size: int = 64) -> _Sprite:
+def text_sprite(text: str, width: float, font_size: int = 64) -> _Sprite:
     tex = _TextTexture(text, font_size, "sans-serif")
-    mat = _RawMaterial("SpriteMaterial", texture=tex, transparent=True, depthTest=False, depthWrite=False)
+    mat = RawMaterial("SpriteMaterial", texture=tex, transparent=True, depthTest=False, depthWrite=False)
     return _Sprite(mat, width, width)

@@ -13,14 +13,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ElasticJointError
-from .common import _meshcat
-from .data import _log_robot_name, _prepare
-from .scene import _Scene
+from .common import meshcat_module
+from .data import log_robot_name, prepare_replay
+from .scene import Scene
 
 _ANIMATED_KEYS = ("visible", "position", "quaternion", "scale")
 
 
-class _RecordingWindow:
+class RecordingWindow:
     """A stand-in for meshcat's ViewerWindow that keeps the scene in memory.
 
     It stores the commands in the same scene tree as meshcat's server
@@ -95,7 +95,7 @@ class _RecordingWindow:
         return out
 
     def get_scene(self) -> str:
-        meshcat = _meshcat()
+        meshcat = meshcat_module()
         js_path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
         commands = "".join(
             '\nfetch("data:application/octet-binary;base64,{}")\n'
@@ -142,7 +142,7 @@ _STATIC_TEMPLATE = """
                 </html>
             """
 
-_HEAD_SCRIPT = """<script>
+HEAD_SCRIPT = """<script>
 /* elasticjoint: record the page's errors (for tests and for the curious: window.elasticjoint) */
 window.elasticjoint = {ready: false, errors: [], warnings: [], commands: 0};
 (function () {
@@ -213,14 +213,14 @@ _TAIL_SCRIPT = """<div id="elasticjoint-status" hidden data-ready="0"></div>
 """
 
 
-def _finish_html(page: str, scene: _Scene, count: int) -> str:
+def _finish_html(page: str, scene: Scene, count: int) -> str:
     """Meshcat's static page plus the title, the error log, the camera target and the #t= seek."""
     title = f"elasticjoint replay: {scene.data.title} ({scene.robot.name})"
     page = page.replace("<title>MeshCat</title>", f"<title>{_html.escape(title)}</title>", 1)
     if "</head>" in page:
-        page = page.replace("</head>", _HEAD_SCRIPT + "</head>", 1)
+        page = page.replace("</head>", HEAD_SCRIPT + "</head>", 1)
     else:  # pragma: no cover - another meshcat template
-        page = _HEAD_SCRIPT + page
+        page = HEAD_SCRIPT + page
     tail = _TAIL_SCRIPT.format(
         title_js=json.dumps(title).replace("*/", "* /"),
         count=count,
@@ -268,10 +268,10 @@ def write_replay(
         ModelError: the robot's visual geometry cannot be loaded.
         ImportError: meshcat is not installed.
     """
-    mc = _meshcat()
-    data, robot_obj = _prepare(run_or_result_or_path, robot, threshold)
-    scene = _Scene(data, robot_obj, fps=fps, force_scale=force_scale)
-    window = _RecordingWindow()
+    mc = meshcat_module()
+    data, robot_obj = prepare_replay(run_or_result_or_path, robot, threshold)
+    scene = Scene(data, robot_obj, fps=fps, force_scale=force_scale)
+    window = RecordingWindow()
     vis = mc.Visualizer(window=window)
     scene.load(vis)
     anim = scene.animation()
@@ -298,7 +298,7 @@ def replay_command(
     ``robot``, which names the robot of a CSV log (CSV logs do not record it).
     """
     path = Path(log)
-    name = (_log_robot_name(path) if path.is_file() else None) or robot
+    name = (log_robot_name(path) if path.is_file() else None) or robot
     return write_replay(path, html, robot=name, fps=fps, threshold=threshold)
 
 

@@ -12,22 +12,22 @@ import numpy as np
 from ..errors import ParameterError
 from ..model.geometry import geometry_model
 from .common import (
-    _FORCES,
-    _HUD,
-    _ROBOT,
-    _ROOT,
-    _TIP,
     DESIRED_COLOR,
     FORCE_COLOR,
+    FORCES,
+    HUD,
     MIN_DETECTION_DISPLAY,
+    ROBOT,
+    ROOT,
+    TIP,
     TRACE_COLOR,
-    _meshcat,
-    _pinocchio_meshcat_visualizer,
+    meshcat_module,
+    pinocchio_meshcat_visualizer,
 )
 from .data import ReplayData
-from .geometry import _decimate, _frame_indices, _homogeneous, _intervals, _rot_y_to, _tube, _visible_at
-from .objects import _OnTop, _RawMaterial, _set_raw, _text_sprite
-from .view import _SceneView
+from .geometry import decimate, frame_indices, homogeneous, intervals, rot_y_to, tube_mesh, visible_at
+from .objects import OnTop, RawMaterial, set_raw, text_sprite
+from .view import SceneView
 
 
 @dataclass
@@ -38,7 +38,7 @@ class _NodeState:
     scale: tuple[float, float, float] | None = None
 
 
-class _Scene(_SceneView):
+class Scene(SceneView):
     """The objects of a replay and their state frame by frame (shared by the live view and HTML)."""
 
     def __init__(self, data: ReplayData, robot: Any, *, fps: float, force_scale: float | None = None) -> None:
@@ -54,7 +54,7 @@ class _Scene(_SceneView):
         self.mdata = self.model.createData()
         self.visual_model = geometry_model(robot, "visual")
         self.visual_data = self.visual_model.createData()
-        self.idx = _frame_indices(data.t, self.fps)
+        self.idx = frame_indices(data.t, self.fps)
         self.times = data.t[self.idx]
         tip = data.tip
         if tip is None:
@@ -76,7 +76,7 @@ class _Scene(_SceneView):
         self.head_length = 0.05 * size
         self.head_radius = 0.02 * size
         self.shaft_radius = 0.0075 * size
-        self.detections = _intervals(data.t, data.detected, MIN_DETECTION_DISPLAY)
+        self.detections = intervals(data.t, data.detected, MIN_DETECTION_DISPLAY)
         self.force_intervals: dict[str, list[tuple[float, float]]] = {}
         self.force_frames: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for lab, (p, f) in data.contacts.items():
@@ -84,7 +84,7 @@ class _Scene(_SceneView):
             on = mag > 1e-9 * max(fmax, 1e-300)
             if not on.any():
                 continue
-            self.force_intervals[lab] = _intervals(data.t, on)
+            self.force_intervals[lab] = intervals(data.t, on)
             # frames where the force is zero take the nearest acting sample's arrow
             fp, ff = p[self.idx].copy(), f[self.idx].copy()
             acting = np.flatnonzero(on)
@@ -162,7 +162,7 @@ class _Scene(_SceneView):
         t, tip = self.data.t, self.tip
         span = float(t[-1] - t[0])
         piece = max(span / 150.0, 1.0 / self.fps)
-        keep = _decimate(tip, 0.003 * self.robot_size)
+        keep = decimate(tip, 0.003 * self.robot_size)
         chunks: list[tuple[float, np.ndarray]] = []
         start = 0
         for j in range(1, keep.size):
@@ -176,7 +176,7 @@ class _Scene(_SceneView):
     # -- objects
     def load(self, vis: Any) -> None:
         """Send every object of the scene (and frame 0) to a Meshcat visualizer."""
-        mc = _meshcat()
+        mc = meshcat_module()
         mg = mc.geometry
         # the look of the page first: a browser that connects to a live viewer gets the
         # scene in the order it was first built
@@ -184,12 +184,12 @@ class _Scene(_SceneView):
         vis["/Background"].set_property("bottom_color", [0.82, 0.84, 0.87])
         vis["/Axes"].set_property("visible", False)
         vis["/Grid"].set_property("visible", False)
-        vis[_HUD].delete()
+        vis[HUD].delete()
         vis["/meshcat/elasticjoint"].delete()
         self._camera(vis)
         self._floor(vis)
 
-        MeshcatVisualizer = _pinocchio_meshcat_visualizer()
+        MeshcatVisualizer = pinocchio_meshcat_visualizer()
         pviz = MeshcatVisualizer(
             self.model, None, self.visual_model, data=self.mdata, visual_data=self.visual_data
         )
@@ -198,7 +198,7 @@ class _Scene(_SceneView):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             pviz.initViewer(viewer=vis)
-            pviz.loadViewerModel(rootNodeName=_ROBOT)
+            pviz.loadViewerModel(rootNodeName=ROBOT)
         for w in caught:  # pinocchio warns about geometry it cannot draw: pass that on
             warnings.warn(f"robot {self.robot.name!r}: {w.message}", UserWarning, stacklevel=3)
         self.robot_paths = {
@@ -213,42 +213,42 @@ class _Scene(_SceneView):
         # tool-tip paths
         radius = 0.0035 * self.robot_size
         if self.data.tip_desired is not None:
-            pts = self.data.tip_desired[_decimate(self.data.tip_desired, 0.003 * self.robot_size)]
-            tube = _tube(pts, radius * 0.8)
+            pts = self.data.tip_desired[decimate(self.data.tip_desired, 0.003 * self.robot_size)]
+            tube = tube_mesh(pts, radius * 0.8)
             if tube is not None:
-                vis[_TIP + "/desired"].set_object(
+                vis[TIP + "/desired"].set_object(
                     mg.TriangularMeshGeometry(*tube), mg.MeshLambertMaterial(color=DESIRED_COLOR)
                 )
         trace_mat = mg.MeshLambertMaterial(color=TRACE_COLOR)
         for k, (_, pts) in enumerate(self.trace_chunks):
-            tube = _tube(pts, radius)
+            tube = tube_mesh(pts, radius)
             if tube is not None:
-                vis[f"{_TIP}/trace/{k:04d}"].set_object(mg.TriangularMeshGeometry(*tube), trace_mat)
+                vis[f"{TIP}/trace/{k:04d}"].set_object(mg.TriangularMeshGeometry(*tube), trace_mat)
 
         # force arrows, pushing: the group sits at the point of application with +y along
         # the force; the head ends at the point, the shaft (scaled) and the tail (with the
         # label) move back with the magnitude. Drawn over the links, so that a force on a
         # link's axis is seen.
-        arrow_mat = _RawMaterial(
+        arrow_mat = RawMaterial(
             "MeshLambertMaterial", color=FORCE_COLOR, side=0, depthTest=False, depthWrite=False
         )
         h = self.head_length
         for lab in self.force_frames:
-            base = f"{_FORCES}/{lab}"
-            _set_raw(vis, base + "/point", _OnTop(mg.Sphere(2.0 * self.shaft_radius), arrow_mat, 6))
-            _set_raw(vis, base + "/shaft/body", _OnTop(mg.Cylinder(1.0, self.shaft_radius), arrow_mat, 5))
-            vis[base + "/shaft/body"].set_transform(_homogeneous(p=(0.0, 0.5, 0.0)))
+            base = f"{FORCES}/{lab}"
+            set_raw(vis, base + "/point", OnTop(mg.Sphere(2.0 * self.shaft_radius), arrow_mat, 6))
+            set_raw(vis, base + "/shaft/body", OnTop(mg.Cylinder(1.0, self.shaft_radius), arrow_mat, 5))
+            vis[base + "/shaft/body"].set_transform(homogeneous(p=(0.0, 0.5, 0.0)))
             cone = mg.Cylinder(h, radiusTop=0.0, radiusBottom=self.head_radius)
-            _set_raw(vis, base + "/head/body", _OnTop(cone, arrow_mat, 6))
-            vis[base + "/head"].set_transform(_homogeneous(p=(0.0, -h, 0.0)))
-            vis[base + "/head/body"].set_transform(_homogeneous(p=(0.0, 0.5 * h, 0.0)))
-            _set_raw(vis, base + "/tail/label", _text_sprite(lab, 0.13 * self.robot_size))
-            vis[base + "/tail/label"].set_transform(_homogeneous(p=(0.0, -0.035 * self.robot_size, 0.0)))
+            set_raw(vis, base + "/head/body", OnTop(cone, arrow_mat, 6))
+            vis[base + "/head"].set_transform(homogeneous(p=(0.0, -h, 0.0)))
+            vis[base + "/head/body"].set_transform(homogeneous(p=(0.0, 0.5 * h, 0.0)))
+            set_raw(vis, base + "/tail/label", text_sprite(lab, 0.13 * self.robot_size))
+            vis[base + "/tail/label"].set_transform(homogeneous(p=(0.0, -0.035 * self.robot_size, 0.0)))
 
         # obstacles (bodies, a table), their pose animated; text labels (a reaction's state)
         for name, shape, color, _ in self.data.bodies:
             mat = mg.MeshLambertMaterial(color=color, opacity=0.85, transparent=True)
-            base = f"{_ROOT}/bodies/{name}"
+            base = f"{ROOT}/bodies/{name}"
             kind = type(shape).__name__
             if kind == "Sphere":
                 vis[base + "/shape"].set_object(mg.Sphere(shape.radius), mat)
@@ -256,13 +256,13 @@ class _Scene(_SceneView):
                 vis[base + "/shape"].set_object(mg.Box(list(shape.size)), mat)
             else:  # a capsule along its local z: a cylinder (meshcat's axis is y) and two caps
                 vis[base + "/shape"].set_object(mg.Cylinder(shape.length, shape.radius), mat)
-                vis[base + "/shape"].set_transform(_homogeneous(np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])))
+                vis[base + "/shape"].set_transform(homogeneous(np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])))
                 for sign in (-1.0, 1.0):
                     vis[f"{base}/cap{int(sign)}"].set_object(mg.Sphere(shape.radius), mat)
-                    vis[f"{base}/cap{int(sign)}"].set_transform(_homogeneous(p=(0.0, 0.0, 0.5 * sign * shape.length)))
+                    vis[f"{base}/cap{int(sign)}"].set_transform(homogeneous(p=(0.0, 0.0, 0.5 * sign * shape.length)))
         for i, text in enumerate(self.data.labels):
-            _set_raw(vis, f"{_ROOT}/labels/{i}", _text_sprite(text, 0.12 * self.robot_size))
-            vis[f"{_ROOT}/labels/{i}"].set_transform(_homogeneous(p=(0.0, 0.0, 0.9 * self.robot_size)))
+            set_raw(vis, f"{ROOT}/labels/{i}", text_sprite(text, 0.12 * self.robot_size))
+            vis[f"{ROOT}/labels/{i}"].set_transform(homogeneous(p=(0.0, 0.0, 0.9 * self.robot_size)))
         self._hud(vis)
         self.apply_frame(vis, 0, {})
 
@@ -274,24 +274,24 @@ class _Scene(_SceneView):
             s = self.mesh_scales[name]
             out[path] = _NodeState(self._robot_frames[name][k], None if s == (1.0, 1.0, 1.0) else s)
         for lab, (p, f) in self.force_frames.items():
-            base = f"{_FORCES}/{lab}"
+            base = f"{FORCES}/{lab}"
             mag = float(np.linalg.norm(f[k]))
             total = max(mag * self.force_scale, 1e-6)
-            R = _rot_y_to(f[k]) if mag > 0 else np.eye(3)
+            R = rot_y_to(f[k]) if mag > 0 else np.eye(3)
             shrink = min(1.0, total / (2.0 * self.head_length))
             length = total / shrink
             shaft = max(length - self.head_length, 1e-6)
-            out[base] = _NodeState(_homogeneous(R, p[k]), (shrink, shrink, shrink))
-            out[base + "/shaft"] = _NodeState(_homogeneous(p=(0.0, -length, 0.0)), (1.0, shaft, 1.0))
-            out[base + "/tail"] = _NodeState(_homogeneous(p=(0.0, -length, 0.0)))
+            out[base] = _NodeState(homogeneous(R, p[k]), (shrink, shrink, shrink))
+            out[base + "/shaft"] = _NodeState(homogeneous(p=(0.0, -length, 0.0)), (1.0, shaft, 1.0))
+            out[base + "/tail"] = _NodeState(homogeneous(p=(0.0, -length, 0.0)))
         for name, _, _, poses in self.data.bodies:
-            out[f"{_ROOT}/bodies/{name}"] = _NodeState(poses[self.idx[k]])
+            out[f"{ROOT}/bodies/{name}"] = _NodeState(poses[self.idx[k]])
         if self.gauge is not None:
             i0 = self.idx[k - 1] + 1 if k > 0 else 0
             i1 = self.idx[k] + 1
             level = float(np.max(np.abs(self.data.sigma[i0:i1]))) / self.gauge_range
             width, path, origin = self.gauge
-            out[path] = _NodeState(_homogeneous(p=origin), (max(min(level, 1.0), 1e-4) * width, 1.0, 1.0))
+            out[path] = _NodeState(homogeneous(p=origin), (max(min(level, 1.0), 1e-4) * width, 1.0, 1.0))
         return out
 
     def visibility(self) -> dict[str, tuple[bool, list[tuple[float, float]]]]:
@@ -299,18 +299,18 @@ class _Scene(_SceneView):
         out: dict[str, tuple[bool, list[tuple[float, float]]]] = {}
         end = float(self.data.t[-1]) + 1.0
         for lab, iv in self.force_intervals.items():
-            out[f"{_FORCES}/{lab}"] = (False, iv)
+            out[f"{FORCES}/{lab}"] = (False, iv)
         for i, iv in enumerate(self.data.labels.values()):
-            out[f"{_ROOT}/labels/{i}"] = (False, list(iv))
+            out[f"{ROOT}/labels/{i}"] = (False, list(iv))
         out[self.hud_on] = (False, self.detections)
         out[self.hud_off] = (True, self.detections)
         for k, (t_on, _) in enumerate(self.trace_chunks):
-            out[f"{_TIP}/trace/{k:04d}"] = (False, [(t_on, end)])
+            out[f"{TIP}/trace/{k:04d}"] = (False, [(t_on, end)])
         return out
 
     def visible_at(self, t: float) -> dict[str, bool]:
         return {
-            path: (not default) if _visible_at(iv, t) else default
+            path: (not default) if visible_at(iv, t) else default
             for path, (default, iv) in self.visibility().items()
         }
 
@@ -331,7 +331,7 @@ class _Scene(_SceneView):
 
     def animation(self) -> Any:
         """A meshcat Animation of the whole run (time in the clip = simulated time)."""
-        mc = _meshcat()
+        mc = meshcat_module()
         anim = mc.animation.Animation(default_framerate=self.fps)
         root = _PathVisualizer()
         t0, t1 = float(self.times[0]), float(self.times[-1])
@@ -343,12 +343,12 @@ class _Scene(_SceneView):
                 if st.scale is not None:
                     node.set_property("scale", "vector3", [float(x) for x in st.scale])
         for path, (default, iv) in self.visibility().items():
-            keys = [(t0, default if not _visible_at(iv, t0) else not default)]
+            keys = [(t0, default if not visible_at(iv, t0) else not default)]
             for a, b in iv:
                 for tt, val in ((a, not default), (b, default)):
                     if t0 < tt < t1:
                         keys.append((tt, val))
-            keys.append((t1, (not default) if _visible_at(iv, t1) else default))
+            keys.append((t1, (not default) if visible_at(iv, t1) else default))
             for tt, val in keys:
                 anim.at_frame(root, tt * self.fps)[path].set_property("visible", "boolean", bool(val))
         _compress(anim)

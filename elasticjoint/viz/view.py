@@ -9,30 +9,30 @@ from typing import Any
 import numpy as np
 
 from .common import (
-    _CAMERA,
-    _HUD,
-    _ROOT,
+    CAMERA,
     CAMERA_FOV,
     DESIRED_COLOR,
     DETECTED_COLOR,
     FORCE_COLOR,
     GAUGE_COLOR,
+    HUD,
     IDLE_COLOR,
+    ROOT,
     TRACE_COLOR,
-    _meshcat,
+    meshcat_module,
 )
-from .geometry import _decimate, _homogeneous, _nice_step
-from .objects import _FacingDisc, _OnTop, _RawMaterial, _set_raw, _text_sprite, _text_width
+from .geometry import decimate, homogeneous, nice_step
+from .objects import FacingDisc, OnTop, RawMaterial, set_raw, text_sprite, text_width
 
 
-class _SceneView:
+class SceneView:
     """The floor, camera and detector display of a :class:`~elasticjoint.viz.scene._Scene` (its base class)."""
 
     def _floor(self, vis: Any) -> None:
         """A grid on the floor under the workspace (Meshcat's own is 20 m wide)."""
-        mg = _meshcat().geometry
+        mg = meshcat_module().geometry
         span = 2.2 * self.extent
-        step = _nice_step(span / 16.0)
+        step = nice_step(span / 16.0)
         half = step * math.ceil(0.5 * span / step)
         cx, cy = (round(float(self.center[i]) / step) * step for i in (0, 1))
         ticks = np.arange(-half, half + 0.5 * step, step)
@@ -41,7 +41,7 @@ class _SceneView:
             lines += [(cx + x, cy - half, 0.0), (cx + x, cy + half, 0.0)]
             lines += [(cx - half, cy + x, 0.0), (cx + half, cy + x, 0.0)]
         pts = np.asarray(lines, dtype=np.float32).T
-        vis[_ROOT + "/floor"].set_object(
+        vis[ROOT + "/floor"].set_object(
             mg.LineSegments(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=0xA8ABB0))
         )
 
@@ -60,7 +60,7 @@ class _SceneView:
         chains = np.concatenate([origins[pick], tip[:, None, :]], axis=1)
         segs = np.diff(chains, axis=1).reshape(-1, 3)
         segs = segs[np.linalg.norm(segs, axis=1) > 1e-6]
-        path = self.tip[_decimate(self.tip, 0.02 * self.extent)]
+        path = self.tip[decimate(self.tip, 0.02 * self.extent)]
         path_segs = np.diff(path, axis=0)
         forces = []
         for _, f in self.force_frames.values():
@@ -137,18 +137,18 @@ class _SceneView:
         self.camera_eye = eye
         # Meshcat's camera orbits the origin: move the scene so that the target is there
         # (the live viewer gets no script to move the orbit's centre instead).
-        vis[_ROOT].set_transform(_homogeneous(p=-target))
+        vis[ROOT].set_transform(homogeneous(p=-target))
         rel = eye - target
         # Meshcat's camera lives in a y-up frame: world (x, y, z) -> (x, z, -y)
-        vis[_CAMERA].set_property("position", [float(rel[0]), float(rel[2]), float(-rel[1])])
-        vis[_CAMERA].set_property("fov", CAMERA_FOV)
+        vis[CAMERA].set_property("position", [float(rel[0]), float(rel[2]), float(-rel[1])])
+        vis[CAMERA].set_property("fov", CAMERA_FOV)
 
     def _hud(self, vis: Any) -> None:
         """The detector display, a child of the camera: it stays at the top of the view."""
-        mg = _meshcat().geometry
+        mg = meshcat_module().geometry
 
-        def basic(color: int) -> _RawMaterial:
-            return _RawMaterial(
+        def basic(color: int) -> RawMaterial:
+            return RawMaterial(
                 "MeshBasicMaterial", color=color, depthTest=False, depthWrite=False, transparent=True
             )
 
@@ -156,42 +156,42 @@ class _SceneView:
         z = -0.5
         u = 0.5 * math.tan(math.radians(CAMERA_FOV / 2.0)) / 0.3837
         y = 0.325 * u
-        self.hud_on = _HUD + "/on"
-        self.hud_off = _HUD + "/off"
-        lamp = _FacingDisc(0.014 * u)
-        _set_raw(vis, self.hud_on + "/lamp", _OnTop(lamp, basic(DETECTED_COLOR)))
-        _set_raw(vis, self.hud_off + "/lamp", _OnTop(lamp, basic(IDLE_COLOR)))
+        self.hud_on = HUD + "/on"
+        self.hud_off = HUD + "/off"
+        lamp = FacingDisc(0.014 * u)
+        set_raw(vis, self.hud_on + "/lamp", OnTop(lamp, basic(DETECTED_COLOR)))
+        set_raw(vis, self.hud_off + "/lamp", OnTop(lamp, basic(IDLE_COLOR)))
         for node, text in ((self.hud_on, "COLLISION DETECTED"), (self.hud_off, "no collision")):
             width = 0.25 * u
-            _set_raw(vis, node + "/text", _text_sprite(text, width, 22))
+            set_raw(vis, node + "/text", text_sprite(text, width, 22))
             left = (-0.125 - 0.1) * u + 0.025 * u
-            vis[node + "/lamp"].set_transform(_homogeneous(p=((-0.125 - 0.1) * u, y, z)))
+            vis[node + "/lamp"].set_transform(homogeneous(p=((-0.125 - 0.1) * u, y, z)))
             drop = 0.3 * 22 / 256 * width  # the canvas draws text above its middle line
-            x = left + 0.5 * width * _text_width(text, 22) / 256
-            vis[node + "/text"].set_transform(_homogeneous(p=(x, y - drop, z)))
+            x = left + 0.5 * width * text_width(text, 22) / 256
+            vis[node + "/text"].set_transform(homogeneous(p=(x, y - drop, z)))
         self.gauge = None
         if self.data.sigma is not None and self.gauge_range:
             w, h = 0.25 * u, 0.007 * u
             gy = y - 0.03 * u
             x0 = (-0.125 - 0.1) * u
-            _set_raw(vis, _HUD + "/gauge/back", _OnTop(mg.Box([w, h, 0.001]), basic(0xD8D8D8)))
-            vis[_HUD + "/gauge/back"].set_transform(_homogeneous(p=(x0 + w / 2, gy, z)))
-            vis[_HUD + "/gauge/fill"].set_transform(
-                _homogeneous(p=(x0, gy, z)) @ np.diag([1e-4, 1.0, 1.0, 1.0])
+            set_raw(vis, HUD + "/gauge/back", OnTop(mg.Box([w, h, 0.001]), basic(0xD8D8D8)))
+            vis[HUD + "/gauge/back"].set_transform(homogeneous(p=(x0 + w / 2, gy, z)))
+            vis[HUD + "/gauge/fill"].set_transform(
+                homogeneous(p=(x0, gy, z)) @ np.diag([1e-4, 1.0, 1.0, 1.0])
             )
-            _set_raw(vis, _HUD + "/gauge/fill/bar", _OnTop(mg.Box([1.0, h, 0.001]), basic(GAUGE_COLOR), 11))
-            vis[_HUD + "/gauge/fill/bar"].set_transform(_homogeneous(p=(0.5, 0.0, 0.0)))
+            set_raw(vis, HUD + "/gauge/fill/bar", OnTop(mg.Box([1.0, h, 0.001]), basic(GAUGE_COLOR), 11))
+            vis[HUD + "/gauge/fill/bar"].set_transform(homogeneous(p=(0.5, 0.0, 0.0)))
             if self.data.threshold:
                 xe = x0 + w * self.data.threshold / self.gauge_range
-                tick = _OnTop(mg.Box([0.0025 * u, 2.6 * h, 0.001]), basic(DETECTED_COLOR), 12)
-                _set_raw(vis, _HUD + "/gauge/eps", tick)
-                vis[_HUD + "/gauge/eps"].set_transform(_homogeneous(p=(xe, gy, z)))
+                tick = OnTop(mg.Box([0.0025 * u, 2.6 * h, 0.001]), basic(DETECTED_COLOR), 12)
+                set_raw(vis, HUD + "/gauge/eps", tick)
+                vis[HUD + "/gauge/eps"].set_transform(homogeneous(p=(xe, gy, z)))
             label, lw = "|sigma|   (red tick: threshold)", 0.25 * u
-            _set_raw(vis, _HUD + "/gauge/label", _text_sprite(label, lw, 15))
+            set_raw(vis, HUD + "/gauge/label", text_sprite(label, lw, 15))
             left = x0 + w + 0.012 * u
-            x = left + 0.5 * lw * _text_width(label, 15) / 256
-            vis[_HUD + "/gauge/label"].set_transform(_homogeneous(p=(x, gy - 0.3 * 15 / 256 * lw, z)))
-            self.gauge = (w, _HUD + "/gauge/fill", (x0, gy, z))
+            x = left + 0.5 * lw * text_width(label, 15) / 256
+            vis[HUD + "/gauge/label"].set_transform(homogeneous(p=(x, gy - 0.3 * 15 / 256 * lw, z)))
+            self.gauge = (w, HUD + "/gauge/fill", (x0, gy, z))
         # a legend along the bottom of the view
         ly = -0.34 * u
         x = (-0.125 - 0.1) * u
@@ -203,13 +203,13 @@ class _SceneView:
         if self.trace_chunks:
             items.append((TRACE_COLOR, "actual tool-tip path"))
         for i, (color, text) in enumerate(items):
-            node = f"{_HUD}/legend/{i}"
-            _set_raw(vis, node + "/swatch", _OnTop(_FacingDisc(0.008 * u), basic(color)))
-            vis[node + "/swatch"].set_transform(_homogeneous(p=(x, ly, z)))
+            node = f"{HUD}/legend/{i}"
+            set_raw(vis, node + "/swatch", OnTop(FacingDisc(0.008 * u), basic(color)))
+            vis[node + "/swatch"].set_transform(homogeneous(p=(x, ly, z)))
             width = 0.25 * u
-            tw = width * _text_width(text, 18) / 256
-            _set_raw(vis, node + "/text", _text_sprite(text, width, 18))
+            tw = width * text_width(text, 18) / 256
+            set_raw(vis, node + "/text", text_sprite(text, width, 18))
             vis[node + "/text"].set_transform(
-                _homogeneous(p=(x + 0.018 * u + 0.5 * tw, ly - 0.3 * 18 / 256 * width, z))
+                homogeneous(p=(x + 0.018 * u + 0.5 * tw, ly - 0.3 * 18 / 256 * width, z))
             )
             x += 0.018 * u + tw + 0.05 * u
