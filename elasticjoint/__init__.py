@@ -28,7 +28,7 @@ from .simulation.point_forces import ContactSchedule, PointForce
 from .simulation.result import SimulationResult
 from .simulation.sensors import OriginalModelNoise, SensorModel
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "__version__",

@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import ParameterError, SimulationError
 
-__all__ = ["parameter_vector", "as_torque", "check_rates"]
+__all__ = []
 
 
 def parameter_vector(name: str, value: Any, n: int | None = None, *, strict: bool = False) -> np.ndarray:

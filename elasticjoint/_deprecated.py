@@ -17,7 +17,7 @@ import warnings
 from types import ModuleType
 from typing import Any
 
-__all__ = ["MODULES", "NAMES", "install", "moved_name"]
+__all__ = ["install"]
 
 #: Old module path -> new module path.
 MODULES = {

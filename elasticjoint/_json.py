@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["json_default"]
+__all__ = []
 
 
 def json_default(value: Any) -> Any:

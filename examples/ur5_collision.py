@@ -16,8 +16,9 @@ from pathlib import Path
 import numpy as np
 
 import elasticjoint as ej
-from elasticjoint.experiments import motor_pd_gains, run_study
+from elasticjoint.experiments import run_study
 from elasticjoint.plotting import plot_study
+from elasticjoint.simulation.gains import motor_pd_gains
 from elasticjoint.simulation.point_forces import PointForce
 from elasticjoint.trajectories import joint_trajectory
 from elasticjoint.viz import write_replay

@@ -99,3 +99,22 @@ def trapezoid(p: np.ndarray) -> np.ndarray:
     u = np.array(p, dtype=float)
     u[1:] = 0.5 * (p[:-1] + p[1:])
     return u
+
+
+#: The Panda's and the UR5's ready poses [rad].
+READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+UR5_HOME = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
+
+
+def integration_defects(tr) -> tuple[float, float]:
+    """How far ``q, dq, ddq`` on the grid are from being each other's integrals.
+
+    ``q[k+1] - q[k] = h/2 (dq[k] + dq[k+1]) + h^2/12 (ddq[k] - ddq[k+1]) + O(h^5)`` (Hermite)
+    and ``dq[k+1] - dq[k] = h/2 (ddq[k] + ddq[k+1]) + O(h^3)`` (trapezoid; O(h^2) times
+    the jump where the jerk jumps). Returns the largest defect of each.
+    """
+    h = tr.period
+    q, dq, ddq = tr.q, tr.dq, tr.ddq
+    dpos = np.diff(q, axis=0) - h / 2 * (dq[1:] + dq[:-1]) - h**2 / 12 * (ddq[:-1] - ddq[1:])
+    dvel = np.diff(dq, axis=0) - h / 2 * (ddq[1:] + ddq[:-1])
+    return float(np.abs(dpos).max()), float(np.abs(dvel).max())

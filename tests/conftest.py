@@ -7,6 +7,7 @@ B = diag(0.45, 0.3037, 0.1199) kg m^2, K_J = 9000 Nm/rad.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -16,6 +17,8 @@ import pytest
 from elasticjoint import ElasticRobot
 
 ROBOTS = Path(__file__).parents[1] / "robots"
+# the shared helpers (_runs.py, bad_input_table.py) import by name from every folder of the tests
+sys.path.insert(0, str(Path(__file__).parent))
 ELBOW_B = (0.45, 0.3037, 0.1199)  # [kg m^2]
 ELBOW_K = 9000.0  # [Nm/rad]
 
@@ -59,3 +62,19 @@ def elbow_viscous(make_robot) -> ElasticRobot:
 def rng() -> np.random.Generator:
     """A freshly seeded generator: every test that draws numbers draws the same ones."""
     return np.random.default_rng(20240611)
+
+
+@pytest.fixture(scope="session")
+def panda() -> ElasticRobot:
+    """The Panda of the catalogue (example-robot-data's URDF, the bundled sidecar)."""
+    from elasticjoint import load_robot
+
+    return load_robot("panda")
+
+
+@pytest.fixture(scope="session")
+def ur5() -> ElasticRobot:
+    """The UR5 of the catalogue."""
+    from elasticjoint import load_robot
+
+    return load_robot("ur5")

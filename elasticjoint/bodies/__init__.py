@@ -7,14 +7,20 @@ of :mod:`~elasticjoint.bodies.regions` and the shapes of
 (:mod:`~elasticjoint.bodies.reactions`), the event is classified
 (:mod:`~elasticjoint.bodies.classification`). Before the contact:
 permissible speeds by power and force limiting from the robot's reflected
-mass (:mod:`~elasticjoint.bodies.speed_limits`).
+mass (:mod:`~elasticjoint.bodies.speed_limits`). The experiments are scenarios
+(:mod:`~elasticjoint.bodies.scenarios`) run by the one runner; :mod:`~elasticjoint.bodies.outcome`
+summarises them and :mod:`~elasticjoint.bodies.outputs` writes their figures and replays.
 """
 
 from __future__ import annotations
 
-from .body_contact import BodyContact, ContactLog, ContactStats, collision_model
+from .body_contact import BodyContact
+from .classification import Classification, ClassificationRules
 from .obstacle import Box, Capsule, Obstacle, Sphere
-from .regions import BODY_REGIONS, CONTACT_KINDS, BodyRegion, body_region, load_regions
+from .outcome import BodyOutcome, body_contact_row
+from .reactions import REACTIONS, ReactionController
+from .regions import BODY_REGIONS, BodyRegion, body_region
+from .scenarios import BODY_SCENARIO_NAMES, body_scenario, body_scenarios, run_body_scenarios
 from .speed_limits import (
     LinkSpeedLimit,
     SurfaceSpeedLimits,
@@ -25,21 +31,26 @@ from .speed_limits import (
 
 __all__ = [
     "BODY_REGIONS",
-    "CONTACT_KINDS",
     "BodyRegion",
     "body_region",
-    "load_regions",
+    "Obstacle",
     "Sphere",
     "Capsule",
     "Box",
-    "Obstacle",
     "BodyContact",
-    "ContactLog",
-    "ContactStats",
-    "collision_model",
+    "REACTIONS",
+    "ReactionController",
+    "Classification",
+    "ClassificationRules",
+    "body_scenario",
+    "body_scenarios",
+    "BODY_SCENARIO_NAMES",
+    "run_body_scenarios",
+    "BodyOutcome",
+    "body_contact_row",
     "reflected_mass",
     "permissible_speed",
+    "link_speed_limits",
     "LinkSpeedLimit",
     "SurfaceSpeedLimits",
-    "link_speed_limits",
 ]

@@ -50,7 +50,7 @@ from ..model.geometry import geometry_model
 from ..model.robot import ElasticRobot
 from .obstacle import Obstacle
 
-__all__ = ["BodyContact", "ContactLog", "ContactStats", "collision_model", "SAMPLE_FIELDS", "sample_names"]
+__all__ = ["BodyContact", "ContactLog", "ContactStats", "collision_model"]
 
 #: The fields :meth:`BodyContact.sample` logs per obstacle.
 SAMPLE_FIELDS = ("force", "fx", "fy", "fz", "px", "py", "pz", "bx", "by", "bz", "delta")

@@ -32,10 +32,10 @@ The rules (:class:`ClassificationRules` holds their numbers):
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..detection.events import episodes
 from ..detection.isolation import isolate_series
@@ -43,16 +43,7 @@ from ..errors import ParameterError
 from ..model.robot import ElasticRobot
 from .regions import BodyRegion, body_region
 
-__all__ = [
-    "ClassificationRules",
-    "EventFeatures",
-    "Classification",
-    "TIME_COURSES",
-    "event_features",
-    "classify",
-    "identified_force",
-    "classify_run",
-]
+__all__ = ["ClassificationRules", "Classification"]
 
 #: The time courses rule 1 tells apart.
 TIME_COURSES = ("transient", "quasi-static", "clamping")
@@ -150,11 +141,11 @@ def _slope(t: np.ndarray, y: np.ndarray) -> float:
 
 
 def event_features(
-    t: Any,
-    r: Any,
-    thresholds: Any,
-    force: Any,
-    speed: Any,
+    t: ArrayLike,
+    r: ArrayLike,
+    thresholds: ArrayLike,
+    force: ArrayLike,
+    speed: ArrayLike,
     rules: ClassificationRules | None = None,
 ) -> EventFeatures | None:
     """The features of the main episode, or None if the residual never exceeds its thresholds.
@@ -235,7 +226,7 @@ def classify(
     )
 
 
-def identified_force(robot: ElasticRobot, q: Any, r: Any, thresholds: Any) -> np.ndarray:
+def identified_force(robot: ElasticRobot, q: ArrayLike, r: ArrayLike, thresholds: ArrayLike) -> np.ndarray:
     """``|F_hat|`` [N] per sample: ``(J_c^T)^+ r`` at the far end of the isolated link (0 where none).
 
     The far end of link ``k`` is the origin of joint ``k + 1``; for the last link, the tool tip.
@@ -260,11 +251,11 @@ def identified_force(robot: ElasticRobot, q: Any, r: Any, thresholds: Any) -> np
 
 def classify_run(
     robot: ElasticRobot,
-    t: Any,
-    q: Any,
-    dq: Any,
-    r: Any,
-    thresholds: Any,
+    t: ArrayLike,
+    q: ArrayLike,
+    dq: ArrayLike,
+    r: ArrayLike,
+    thresholds: ArrayLike,
     region: BodyRegion | str,
     rules: ClassificationRules | None = None,
 ) -> Classification | None:

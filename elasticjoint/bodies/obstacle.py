@@ -27,7 +27,7 @@ import pinocchio as pin
 from ..errors import ParameterError
 from .regions import CONTACT_KINDS, BodyRegion, body_region
 
-__all__ = ["Sphere", "Capsule", "Box", "Obstacle", "Shape"]
+__all__ = ["Sphere", "Capsule", "Box", "Obstacle"]
 
 
 def _positive(name: str, value: float) -> float:

@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from ..experiments.scenario import Scenario
     from ..experiments.scenario_run import ScenarioRun
 
-__all__ = ["BodyOutcome", "body_outcome", "body_contact_row"]
+__all__ = ["BodyOutcome", "body_contact_row"]
 
 
 @dataclass(frozen=True)

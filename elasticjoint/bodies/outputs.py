@@ -12,7 +12,7 @@ import pinocchio as pin
 from ..experiments.scenario_run import ScenarioRun
 from .reactions import STATES
 
-__all__ = ["write_body_figures", "write_body_replay", "body_contact_table", "FIGURE_FORCES", "FIGURE_PEAKS"]
+__all__ = ["write_body_figures", "write_body_replay", "body_contact_table"]
 
 #: Contact force against time, one panel per scenario, one line per reaction.
 FIGURE_FORCES = "body_contact_force.png"

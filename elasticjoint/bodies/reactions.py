@@ -37,10 +37,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..detection.isolation import isolate
 from ..errors import ParameterError
@@ -49,7 +49,7 @@ from ..model.robot import ElasticRobot
 from ..monitors.momentum_residual import MomentumResidual
 from ..simulation.control import MotorPDController
 
-__all__ = ["REACTIONS", "STATES", "AFTER", "ReactionController", "ReactionEvent", "ReactionLog"]
+__all__ = ["REACTIONS", "ReactionController", "ReactionEvent", "ReactionLog"]
 
 #: The reaction strategies.
 REACTIONS = ("none", "stop", "reflex", "float", "retract")
@@ -103,8 +103,8 @@ class ReactionController:
         reaction: str = "stop",
         residual: MomentumResidual | None = None,
         *,
-        thresholds: Any = 0.5,
-        reflex_gain: Any = 2.0,
+        thresholds: ArrayLike = 0.5,
+        reflex_gain: ArrayLike = 2.0,
         clear_time: float = 0.5,
         release: float = 0.5,
         after: str = "resume",
@@ -280,7 +280,7 @@ class ReactionLog:
         self.controller = controller
         self.name = name
 
-    def update(self, t: float, measurement: Any, tau_m: np.ndarray) -> np.ndarray:
+    def update(self, t: float, measurement: Measurement, tau_m: np.ndarray) -> np.ndarray:
         """``[state code, 1.0 if detected else 0.0, r]``."""
         c = self.controller
         return np.concatenate([[float(c.state), 1.0 if c.detected else 0.0], c.r])

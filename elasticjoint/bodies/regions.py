@@ -24,7 +24,7 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
-__all__ = ["BodyRegion", "BODY_REGIONS", "CONTACT_KINDS", "body_region", "load_regions", "REGIONS_FILE"]
+__all__ = ["BodyRegion", "BODY_REGIONS", "body_region"]
 
 #: The data file of the body model.
 REGIONS_FILE = Path(__file__).with_name("regions.toml")

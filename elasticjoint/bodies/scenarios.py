@@ -39,13 +39,7 @@ from .classification import ClassificationRules
 from .obstacle import Box, Capsule, Obstacle, Sphere
 from .reactions import REACTIONS
 
-__all__ = [
-    "body_scenario",
-    "body_scenarios",
-    "BODY_SCENARIO_NAMES",
-    "DEFAULT_REACTIONS",
-    "run_body_scenarios",
-]
+__all__ = ["body_scenario", "body_scenarios", "BODY_SCENARIO_NAMES", "run_body_scenarios"]
 
 #: The reactions every preset runs with.
 DEFAULT_REACTIONS = ("none", "stop", "reflex", "float")

@@ -39,7 +39,7 @@ the contact. ``include_motors=True`` adds the reflected motor inertias ``B`` to
 the diagonal of ``M(q)``: the same robot with rigid joints, whose reflected
 mass is never smaller (a lower, conservative speed limit).
 
-Measured with the project's elastic-joint simulation (tests/test_speed_limits.py:
+Measured with the project's elastic-joint simulation (tests/bodies/test_speed_limits.py:
 the tool moving at 0.3 m/s into an undamped sphere with a forehead's stiffness),
 the peak force exceeds the link-side value ``v sqrt(mu k)`` by 0.3 % on the 3R
 against a free head (1.7 % clamped), where the rigid-joint value is 4.6 % (13 %)
@@ -88,8 +88,6 @@ __all__ = [
     "LinkSpeedLimit",
     "SurfaceSpeedLimits",
     "link_speed_limits",
-    "REST_SPEED",
-    "IMMOVABLE",
 ]
 
 #: A point slower than this [m/s] is at rest: its direction is the one of its largest reflected mass.

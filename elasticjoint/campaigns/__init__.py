@@ -19,54 +19,22 @@ cluster -> calibrated thresholds -> evaluation -> figures and report:
 
 from __future__ import annotations
 
-from .detectors import LEAVES, Detector, component_matrix, component_names, parse_detector
-from .evaluation import COLUMNS, roc, summarize
-from .generator import (
-    CONTACT_PROFILES,
-    CampaignConfig,
-    ContactDraw,
-    RunDraw,
-    base_scenario,
-    draw_run,
-    run_scenario_of,
-)
-from .runner import CampaignResult, chunks, open_client, read_runs, run_campaign, simulate_chunk
-from .surfaces import LinkSurfaces, SurfacePoint
-from .threshold_calibration import (
-    DetectorCalibration,
-    ThresholdCalibration,
-    calibrate_thresholds,
-    cluster_size,
-    load_threshold_calibration,
-)
+from .detectors import Detector, parse_detector
+from .evaluation import roc, summarize
+from .generator import CampaignConfig
+from .runner import CampaignResult, read_runs, run_campaign
+from .threshold_calibration import ThresholdCalibration, calibrate_thresholds, load_threshold_calibration
 
 __all__ = [
     "CampaignConfig",
-    "ContactDraw",
-    "RunDraw",
-    "CONTACT_PROFILES",
-    "base_scenario",
-    "draw_run",
-    "run_scenario_of",
-    "LinkSurfaces",
-    "SurfacePoint",
-    "LEAVES",
-    "Detector",
-    "parse_detector",
-    "component_names",
-    "component_matrix",
-    "ThresholdCalibration",
-    "DetectorCalibration",
-    "calibrate_thresholds",
-    "cluster_size",
-    "load_threshold_calibration",
-    "COLUMNS",
+    "run_campaign",
+    "CampaignResult",
+    "read_runs",
     "summarize",
     "roc",
-    "CampaignResult",
-    "run_campaign",
-    "simulate_chunk",
-    "chunks",
-    "open_client",
-    "read_runs",
+    "Detector",
+    "parse_detector",
+    "ThresholdCalibration",
+    "calibrate_thresholds",
+    "load_threshold_calibration",
 ]

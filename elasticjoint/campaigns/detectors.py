@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["LEAVES", "MOMENTUM_LEAVES", "RESIDUAL_OF", "LEVEL_SIGNAL", "Detector", "parse_detector", "component_names", "component_matrix"]
+__all__ = ["Detector", "parse_detector"]
 
 #: The leaf detectors: the monitors' signal names.
 LEAVES = ("sigma", "r", "r_total", "r_scaled")

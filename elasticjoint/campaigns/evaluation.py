@@ -42,7 +42,7 @@ from ..model.robot import ElasticRobot
 from .detectors import RESIDUAL_OF, Detector, component_matrix, parse_detector
 from .generator import CampaignConfig, ContactDraw, RunDraw
 
-__all__ = ["COLUMNS", "contact_run_rows", "free_run_rows", "summarize", "roc", "breakdown"]
+__all__ = ["summarize", "roc", "breakdown"]
 
 #: The columns of ``runs.parquet``, in order.
 COLUMNS = (

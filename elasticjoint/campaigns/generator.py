@@ -37,17 +37,7 @@ from ..trajectories.report_path import report_joint_trajectory
 from .detectors import LEVEL_SIGNAL
 from .surfaces import LinkSurfaces
 
-__all__ = [
-    "CONTACT_PROFILES",
-    "MOTIONS",
-    "CampaignConfig",
-    "ContactDraw",
-    "RunDraw",
-    "base_scenario",
-    "draw_run",
-    "run_scenario_of",
-    "run_seeds",
-]
+__all__ = ["CampaignConfig", "ContactDraw", "RunDraw", "draw_run"]
 
 #: Contact time profiles: a step (constant force), a ramp (linear rise, then released), a short pulse.
 CONTACT_PROFILES = ("step", "ramp", "pulse")

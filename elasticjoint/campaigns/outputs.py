@@ -21,7 +21,7 @@ from .evaluation import breakdown, roc, summarize
 if TYPE_CHECKING:
     from .runner import CampaignResult
 
-__all__ = ["write_outputs", "campaign_markdown", "plot_roc", "plot_delays", "magnitude_bins"]
+__all__ = ["write_outputs", "campaign_markdown", "plot_roc", "plot_delays"]
 
 
 def magnitude_bins(low: float, high: float, count: int = 3) -> list[float]:

@@ -64,7 +64,12 @@ from ..detection.thresholds import ThresholdFit, check_calibration_data, fit_thr
 from ..errors import CalibrationError, ParameterError
 from .detectors import Detector, component_names, parse_detector
 
-__all__ = ["DetectorCalibration", "ThresholdCalibration", "METHODS", "calibrate_thresholds", "check_runs", "cluster_size", "load_threshold_calibration"]
+__all__ = [
+    "DetectorCalibration",
+    "ThresholdCalibration",
+    "calibrate_thresholds",
+    "load_threshold_calibration",
+]
 
 
 @dataclass(frozen=True)

@@ -9,16 +9,18 @@
 
 from __future__ import annotations
 
-from .events import Event, ThresholdDetector, find_events
+from .events import Event, ThresholdDetector, episodes, find_events, quiet_mask
 from .identification import ContactEstimate, contact_force, locate_contact
 from .isolation import isolate, isolate_series
 from .rules import RuleDetector, Threshold, all_of, any_of, detect, energy_rule, momentum_rule
-from .thresholds import ThresholdFit, fit_threshold
+from .thresholds import ThresholdFit, block_maxima, fit_threshold, window_maxima
 
 __all__ = [
     "Event",
     "ThresholdDetector",
     "find_events",
+    "episodes",
+    "quiet_mask",
     "Threshold",
     "any_of",
     "all_of",
@@ -33,4 +35,6 @@ __all__ = [
     "ContactEstimate",
     "ThresholdFit",
     "fit_threshold",
+    "window_maxima",
+    "block_maxima",
 ]

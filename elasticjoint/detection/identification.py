@@ -39,20 +39,13 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..errors import ModelError, ParameterError
 from ..model.robot import ElasticRobot
 
-__all__ = [
-    "contact_force",
-    "contact_forces",
-    "link_length",
-    "ContactEstimate",
-    "locate_contact",
-    "force_errors",
-]
+__all__ = ["contact_force", "contact_forces", "ContactEstimate", "locate_contact"]
 
-ArrayLike = Any
 
 
 def _r(robot: ElasticRobot, r: ArrayLike) -> np.ndarray:

@@ -47,7 +47,6 @@ __all__ = [
     "RuleResult",
     "RuleDetector",
     "detect",
-    "expand_signals",
 ]
 
 

@@ -38,15 +38,7 @@ from scipy import stats
 
 from ..errors import CalibrationError, ParameterError
 
-__all__ = [
-    "THRESHOLD_DISTRIBUTIONS",
-    "ThresholdFit",
-    "block_maxima",
-    "window_maxima",
-    "check_calibration_data",
-    "fit_threshold",
-    "fit_thresholds",
-]
+__all__ = ["ThresholdFit", "block_maxima", "window_maxima", "fit_threshold"]
 
 #: The tail models: ``"gumbel"`` (default) or ``"gev"``.
 THRESHOLD_DISTRIBUTIONS = ("gumbel", "gev")

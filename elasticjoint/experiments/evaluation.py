@@ -21,7 +21,7 @@ from ..simulation.result import SimulationResult
 from .scenario import Scenario
 from .scenario_run import ContactSummary, PhaseSummary
 
-__all__ = ["summarize_signal", "summarize_phases", "summarize_contacts", "quiet_sigma"]
+__all__ = ["summarize_signal", "summarize_phases", "summarize_contacts"]
 
 
 def _schedule(contacts: ContactSchedule | Iterable[PointForce]) -> ContactSchedule:

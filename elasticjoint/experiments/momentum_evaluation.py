@@ -24,7 +24,7 @@ from ..simulation.result import SimulationResult
 from .scenario import Scenario
 from .scenario_run import MAX_EVENTS_LISTED, MomentumSummary
 
-__all__ = ["summarize_momentum", "IDENTIFICATION_TOLERANCE", "LOCATION_SAMPLES"]
+__all__ = ["summarize_momentum"]
 
 #: Relative error under which an identified force counts as identified.
 IDENTIFICATION_TOLERANCE = 0.05

@@ -11,15 +11,7 @@ from ..model.robot import State
 from ..simulation.sensors import OriginalModelNoise, SensorModel
 from .scenario import MonitorSettings, Scenario
 
-__all__ = [
-    "SCENARIOS",
-    "CASE_GROUPS",
-    "REPORT_SIGN_VARIANT",
-    "ENCODER_VARIANT",
-    "PHYSICAL_SIGN_VARIANT",
-    "ORIGINAL_START",
-    "expand_cases",
-]
+__all__ = ["SCENARIOS", "CASE_GROUPS", "expand_cases"]
 
 _REAL = 0.8  # D_v of section 5.2 [Nms/rad]
 

@@ -19,25 +19,27 @@ import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from numbers import Real
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._checks import check_rates
 from ..detection.events import find_events
 from ..errors import ParameterError
-from ..model.friction import ViscousFriction
+from ..model.friction import FrictionModel, ViscousFriction
 from ..model.loading import load_robot
 from ..model.robot import ElasticRobot, State
 from ..monitors.energy_residual import EnergyResidual
 from ..monitors.momentum_residual import MOMENTUM_VARIANTS, MomentumResidual
 from ..simulation.control import ControlGains, MotorPDController
 from ..simulation.gains import motor_pd_gains
-from ..simulation.loop import RunSpec, simulate_runs
+from ..simulation.loop import External, RunSpec, simulate_runs
 from ..simulation.point_forces import BoundSchedule, ContactSchedule, PointForce
+from ..simulation.protocols import Controller
 from ..simulation.result import SimulationResult
 from ..simulation.sensors import SensorModel
 from ..trajectories.joint import joint_limit_violations
+from ..trajectories.protocols import Trajectory
 from ..trajectories.report_path import report_joint_trajectory
 from .columns import add_log_columns, add_momentum_columns
 from .evaluation import summarize_contacts, summarize_phases, summarize_signal
@@ -45,6 +47,9 @@ from .momentum_evaluation import summarize_momentum
 from .presets import SCENARIOS, expand_cases
 from .scenario import MomentumSettings, MonitorSettings, Scenario
 from .scenario_run import ScenarioRun
+
+if TYPE_CHECKING:
+    from ..bodies.body_contact import BodyContact
 
 __all__ = [
     "PreparedRun",
@@ -54,8 +59,6 @@ __all__ = [
     "run_scenarios",
     "run_cases",
     "run_study",
-    "build_monitors",
-    "build_momentum_monitors",
 ]
 
 
@@ -77,12 +80,12 @@ class PreparedRun:
 
     scenario: Scenario
     plant: ElasticRobot
-    trajectory: Any
+    trajectory: Trajectory
     contacts: BoundSchedule
     monitors: tuple[Any, ...]
     spec: RunSpec
-    controller: Any = None
-    body_contact: Any = None
+    controller: Controller | None = None
+    body_contact: BodyContact | None = None
 
 
 # ------------------------------------------------------------------ the plant
@@ -254,10 +257,10 @@ def prepare_run(
         gains: ControlGains = motor_pd_gains(plant, np.asarray(traj.q[0], dtype=float), bandwidth=s.gain_bandwidth,
                                              control_period=s.control_period)
         s = s.with_(gains=gains)
-    controller: Any = MotorPDController(plant, traj, s.gains, s.feedforward)
+    controller: Controller = MotorPDController(plant, traj, s.gains, s.feedforward)
     monitors = build_monitors(s, plant)
     schedule = s.contacts.bind(plant)
-    external: Any = schedule
+    external: External = schedule
     body_contact = None
     if s.reaction is not None:
         from ..bodies.reactions import REACTIONS, ReactionController
@@ -376,13 +379,13 @@ def run_cases(names: Sequence[str], *, progress: bool = False) -> list[ScenarioR
 
 def run_study(
     robot: ElasticRobot,
-    trajectory: Any,
+    trajectory: Trajectory,
     contacts: ContactSchedule | Iterable[PointForce] = (),
     *,
     gains: ControlGains | None = None,
     feedforward: str = "gravity",
     monitor_gain: float = 900.0,
-    monitor_friction: Any = "plant",
+    monitor_friction: FrictionModel | float | str | None = "plant",
     threshold: float = 2.0,
     sensors: SensorModel | None = None,
     plant_step: float = 1e-4,

@@ -18,18 +18,21 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
+from ..model.friction import FrictionModel
 from ..model.robot import ElasticRobot, State
 from ..simulation.control import ControlGains
 from ..simulation.point_forces import ContactSchedule, report_contacts
-from ..simulation.sensors import SensorModel
+from ..simulation.sensors import OriginalModelNoise, SensorModel
+from ..trajectories.protocols import Trajectory, TrajectoryPlan
 
 if TYPE_CHECKING:
     from ..bodies.classification import ClassificationRules
     from ..bodies.obstacle import Obstacle
 
-__all__ = ["Phase", "PHASES", "MomentumSettings", "MonitorSettings", "Scenario", "DEFAULT_ROBOT"]
+__all__ = ["Phase", "PHASES", "MomentumSettings", "MonitorSettings", "Scenario"]
 
 #: The robot of the report (Table 1), the default of :attr:`Scenario.robot`.
 DEFAULT_ROBOT = "elbow3r"
@@ -103,10 +106,10 @@ class MomentumSettings:
     """
 
     enabled: bool = True
-    gain: Any = 50.0
+    gain: ArrayLike = 50.0
     thresholds: tuple[float, ...] = (0.5, 0.5, 0.2)
     variant: str = "link"
-    friction: Any = "monitor"
+    friction: FrictionModel | float | str | None = "monitor"
     variants: tuple[tuple[str, str], ...] = (("r_total", "total"),)
     tip_frame: str | None = None
     window_factor: float = 10.0
@@ -152,7 +155,7 @@ class MonitorSettings:
 
     gain: float = 900.0
     threshold: float = 2.0
-    friction: Any = "plant"
+    friction: FrictionModel | float | str | None = "plant"
     friction_sign: str = "physical"
     elastic_energy: str = "encoders"
     variants: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
@@ -223,19 +226,19 @@ class Scenario:
     duration: float = 30.0
     plant_step: float = 1e-4
     control_period: float = 1e-3
-    plant_friction: Any = 0.0
-    sensors: SensorModel = field(default_factory=SensorModel)
+    plant_friction: FrictionModel | float | str | None = 0.0
+    sensors: SensorModel | OriginalModelNoise = field(default_factory=SensorModel)
     monitor: MonitorSettings = field(default_factory=MonitorSettings)
     gains: ControlGains | None = field(default_factory=ControlGains)
     feedforward: str = "gravity"
     contacts: ContactSchedule = field(default_factory=report_contacts)
     phases: tuple[Phase, ...] = PHASES
     robot: str | ElasticRobot = DEFAULT_ROBOT
-    trajectory: Any = None
+    trajectory: Trajectory | TrajectoryPlan | None = None
     initial_state: State | None = None
     integrator: str = "euler"
     metadata: Mapping[str, Any] = field(default_factory=dict)
-    torque_limit: Any = "robot"
+    torque_limit: ArrayLike | str | None = "robot"
     gain_bandwidth: float = 20.0
     bodies: tuple[Obstacle, ...] = ()
     body_links: tuple[str, ...] | None = None

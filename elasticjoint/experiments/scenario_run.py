@@ -26,7 +26,7 @@ from .scenario import Scenario
 if TYPE_CHECKING:
     from ..bodies.outcome import BodyOutcome
 
-__all__ = ["PhaseSummary", "ContactSummary", "MomentumSummary", "ScenarioRun", "MAX_EVENTS_LISTED"]
+__all__ = ["PhaseSummary", "ContactSummary", "MomentumSummary", "ScenarioRun"]
 
 #: At most this many events per signal are listed in summary.json (all are counted).
 MAX_EVENTS_LISTED = 20

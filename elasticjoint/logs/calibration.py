@@ -52,14 +52,7 @@ from ..errors import CalibrationError, ParameterError
 from ..model.friction import CoulombViscousFriction, NoFriction, ViscousFriction
 from ..model.robot import ElasticRobot
 
-__all__ = [
-    "ModelCalibrationSettings",
-    "CalibrationData",
-    "ModelCalibration",
-    "calibrate_model",
-    "physical_consistency",
-    "filtered_samples",
-]
+__all__ = ["ModelCalibrationSettings", "ModelCalibration", "calibrate_model"]
 
 
 @dataclass(frozen=True)

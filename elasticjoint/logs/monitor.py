@@ -49,13 +49,7 @@ from .deflection import LinkFromMotor
 from .reader import LogChunk, LogReader
 from .stats import AbsHistogram, MinMaxEnvelope
 
-__all__ = [
-    "MONITOR_REQUIREMENTS",
-    "InjectedContact",
-    "available_monitors",
-    "calibrate_log",
-    "monitor_log",
-]
+__all__ = ["InjectedContact", "calibrate_log", "monitor_log"]
 
 #: What each monitor needs from a log.
 MONITOR_REQUIREMENTS: dict[str, tuple[str, ...]] = {

@@ -54,17 +54,7 @@ import numpy as np
 
 from ..errors import LogError
 
-__all__ = [
-    "LOG_SIGNALS",
-    "TORQUE_SIGNALS",
-    "LogChunk",
-    "LogGap",
-    "LogScan",
-    "LogReader",
-    "parse_column_map",
-    "resolve_columns",
-    "unfinished_row",
-]
+__all__ = ["LogChunk", "LogScan", "LogReader"]
 
 #: The per-joint signals a log may hold (libfranka's ``RobotState`` names, plus ``tau_m``).
 LOG_SIGNALS = ("q", "dq", "theta", "dtheta", "tau_J", "tau_J_d", "tau_ext_hat_filtered", "tau_m")

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["HISTOGRAM_EDGES", "AbsHistogram", "MinMaxEnvelope"]
+__all__ = ["AbsHistogram", "MinMaxEnvelope"]
 
 #: The bin edges of :class:`AbsHistogram` [the values' unit]: 0, then 1e-6 .. 1e6 geometric, 0.46 % wide.
 HISTOGRAM_EDGES = np.r_[0.0, np.geomspace(1e-6, 1e6, 6001)]

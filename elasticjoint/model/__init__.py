@@ -17,9 +17,10 @@ from __future__ import annotations
 
 from .catalog import available_robots, describe_robot
 from .friction import CoulombViscousFriction, FrictionModel, NoFriction, ViscousFriction
+from .geometry import geometry_model
 from .loading import load_robot
 from .robot import ElasticRobot, PowerTerms, State
-from .sidecar import Sidecar, load_sidecar
+from .sidecar import Payload, Sidecar, load_sidecar
 
 __all__ = [
     "ElasticRobot",
@@ -34,4 +35,6 @@ __all__ = [
     "CoulombViscousFriction",
     "Sidecar",
     "load_sidecar",
+    "Payload",
+    "geometry_model",
 ]

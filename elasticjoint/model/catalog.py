@@ -46,15 +46,7 @@ from types import MappingProxyType
 
 from ..errors import ModelError
 
-__all__ = [
-    "RobotDescription",
-    "available_robots",
-    "describe_robot",
-    "robots_directory",
-    "example_robot_data_directory",
-    "resolve_resource",
-    "make_filename_handler",
-]
+__all__ = ["RobotDescription", "available_robots", "describe_robot"]
 
 _ERD = "example-robot-data"
 _ERD_INSTALL_HINT = (

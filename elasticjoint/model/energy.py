@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["rowdot", "link_energies", "total_energy", "measured_energy"]
+__all__ = ["total_energy"]
 
 
 def rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:

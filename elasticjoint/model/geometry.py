@@ -12,7 +12,7 @@ import pinocchio as pin
 from ..errors import ModelError, ParameterError
 from .robot import ElasticRobot
 
-__all__ = ["GEOMETRY_KINDS", "geometry_model"]
+__all__ = ["geometry_model"]
 
 #: The URDF elements a geometry model is built from: ``<visual>`` or ``<collision>``.
 GEOMETRY_KINDS = ("visual", "collision")

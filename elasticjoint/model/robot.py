@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .._checks import parameter_vector
 from ..errors import ModelError, ParameterError
@@ -29,7 +30,6 @@ from .urdf_checks import check_urdf
 
 __all__ = ["ElasticRobot", "State", "PowerTerms"]
 
-ArrayLike = Any
 
 
 class _Unset:

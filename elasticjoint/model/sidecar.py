@@ -82,16 +82,7 @@ import numpy as np
 
 from ..errors import ModelError, ParameterError
 
-__all__ = [
-    "DEFAULT_COULOMB_VELOCITY",
-    "DEFAULT_GRAVITY",
-    "PARAMETER_NAMES",
-    "JointElasticParameters",
-    "BodyInertia",
-    "Payload",
-    "Sidecar",
-    "load_sidecar",
-]
+__all__ = ["Payload", "Sidecar", "load_sidecar"]
 
 DEFAULT_COULOMB_VELOCITY = 0.01
 """Default smoothing velocity [rad/s] of the Coulomb friction term."""

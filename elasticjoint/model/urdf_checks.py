@@ -57,7 +57,7 @@ from ..errors import ModelError, ParameterError
 if TYPE_CHECKING:
     from .robot import ElasticRobot
 
-__all__ = ["JointLimits", "check_urdf", "joint_limits", "require_limits", "LIMIT_KINDS"]
+__all__ = ["check_urdf", "joint_limits"]
 
 _MOVING = ("revolute", "prismatic", "continuous")
 _NEED_LIMIT = ("revolute", "prismatic")

@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import MeasurementError, ParameterError
 from ..measurement import Measurement
 
-__all__ = ["Monitor", "check_sample", "check_batch_sample", "stacked_copy"]
+__all__ = ["Monitor", "check_sample"]
 
 _FIELDS = ("q", "dq", "theta", "dtheta", "tau_J")
 _TIME_TYPES = (int, float, np.integer, np.floating)

@@ -49,7 +49,7 @@ from ..model.friction import FrictionModel, NoFriction, ViscousFriction, as_fric
 from ..model.robot import ElasticRobot
 from .base import check_batch_sample, check_sample, stacked_copy
 
-__all__ = ["EnergyResidual", "FRICTION_SIGNS", "ELASTIC_SOURCES"]
+__all__ = ["EnergyResidual"]
 
 FRICTION_SIGNS = ("physical", "report")
 ELASTIC_SOURCES = ("encoders", "torque")

@@ -83,12 +83,7 @@ from ..model.friction import FrictionModel, ViscousFriction, as_friction_model
 from ..model.robot import ElasticRobot
 from .base import check_batch_sample, check_sample, stacked_copy
 
-__all__ = [
-    "MomentumResidual",
-    "MOMENTUM_VARIANTS",
-    "DEFAULT_MOMENTUM_GAIN",
-    "signal_names",
-]
+__all__ = ["MomentumResidual", "MOMENTUM_VARIANTS", "DEFAULT_MOMENTUM_GAIN"]
 
 #: ``"link"``: link momentum with the joint torque sensors; ``"total"``: link plus motor momentum, no torque sensors.
 MOMENTUM_VARIANTS = ("link", "total")

@@ -14,7 +14,7 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["FIGSIZE", "DPI", "new_figure", "figure_grid"]
+__all__ = ["new_figure", "figure_grid"]
 
 FIGSIZE = (10.0, 7.0)  #: the report's figures' size [in]
 DPI = 110  #: resolution of the written PNGs

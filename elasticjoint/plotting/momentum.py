@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
     from ..experiments.scenario_run import ScenarioRun
 
-__all__ = ["plot_sigma_and_momentum", "write_momentum_figure", "MARGIN"]
+__all__ = ["plot_sigma_and_momentum", "write_momentum_figure"]
 
 #: Time shown before and after each contact phase [s].
 MARGIN = 0.5

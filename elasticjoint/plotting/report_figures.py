@@ -26,15 +26,17 @@ if TYPE_CHECKING:
     from ..experiments.scenario_run import ScenarioRun
 
 __all__ = [
-    "FIGURE_FILES",
-    "ORIGINAL_FIGURES",
     "plot_overview",
     "plot_tool_tip",
     "plot_elastic_torque",
     "plot_friction_compare",
     "plot_friction_zoom",
+    "measurements",
+    "FIGURES",
+    "FIGURE_FILES",
+    "write_figures",
+    "ZOOM_WINDOWS",
 ]
-__all__ += ["measurements", "FIGURES", "write_figures", "ZOOM_WINDOWS"]
 
 #: Fig. 18's windows around the ends of the four contacts [s].
 ZOOM_WINDOWS: tuple[tuple[float, float], ...] = ((5.9, 6.4), (15.9, 16.4), (22.9, 23.4), (28.9, 29.4))

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
     from ..model.robot import ElasticRobot
 
-__all__ = ["GEOMETRY_KINDS", "plot_robot", "robot_geometry"]
+__all__ = ["plot_robot", "robot_geometry"]
 
 _FACE = (0.95, 0.45, 0.10)  # the elbow3r's link colour
 _SIDES = 32  # facets around a cylinder

@@ -7,7 +7,8 @@
 
 from __future__ import annotations
 
+from .campaigns import write_campaign_docs
 from .document import render_reproduction, write_reproduction
 from .run import reproduce
 
-__all__ = ["reproduce", "render_reproduction", "write_reproduction"]
+__all__ = ["reproduce", "render_reproduction", "write_reproduction", "write_campaign_docs"]

@@ -23,7 +23,7 @@ from ..campaigns.generator import CampaignConfig, base_scenario
 from ..campaigns.outputs import campaign_markdown, table
 from ..campaigns.runner import CampaignResult, run_campaign
 
-__all__ = ["DocCampaign", "DOC_CAMPAIGNS", "write_campaign_docs"]
+__all__ = ["write_campaign_docs"]
 
 
 @dataclass(frozen=True)

@@ -16,17 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-__all__ = [
-    "Claim",
-    "CaseClaims",
-    "REPORT_CLAIMS",
-    "EXPLANATIONS",
-    "MOMENTUM_NOTES",
-    "verdict",
-    "render_reproduction",
-    "render_momentum_section",
-    "write_reproduction",
-]
+__all__ = ["verdict", "render_reproduction", "write_reproduction"]
 
 
 class Claim(NamedTuple):

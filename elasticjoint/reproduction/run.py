@@ -29,7 +29,7 @@ from ..experiments.run import run_scenarios
 from ..experiments.scenario import PHASES
 from ..plotting.report_figures import FIGURE_FILES, FIGURES
 
-__all__ = ["reproduce", "check_writable_dir", "BODY_CONTACT_CASE"]
+__all__ = ["reproduce", "BODY_CONTACT_CASE"]
 
 
 def reproduce(

@@ -18,6 +18,7 @@ from .gains import motor_pd_gains
 from .integrator import INTEGRATORS, SemiImplicitEuler, StormerVerlet, SymplecticEuler
 from .loop import RunSpec, simulate, simulate_batch, simulate_runs
 from .point_forces import ContactSchedule, PointForce
+from .protocols import BindableExternal, Controller, ExternalTorque
 from .result import SimulationResult, open_log, read_log
 from .sensors import IDEAL_SENSORS, OriginalModelNoise, SensorModel
 
@@ -41,4 +42,7 @@ __all__ = [
     "SymplecticEuler",
     "StormerVerlet",
     "INTEGRATORS",
+    "Controller",
+    "ExternalTorque",
+    "BindableExternal",
 ]

@@ -29,13 +29,15 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .._checks import as_torque
 from ..errors import ParameterError, SimulationError
 from ..measurement import Measurement
 from ..model.robot import ElasticRobot
+from ..trajectories.protocols import LazyTrajectory, Trajectory
 
-__all__ = ["ControlGains", "MotorPDController", "ControlStage", "FEEDFORWARD_MODES"]
+__all__ = ["ControlGains", "MotorPDController"]
 
 FEEDFORWARD_MODES = ("gravity", "full")
 
@@ -49,8 +51,8 @@ class ControlGains:
         kd: ``K_D`` [Nms/rad], > 0 (report: 50).
     """
 
-    kp: Any = 150.0
-    kd: Any = 50.0
+    kp: ArrayLike = 150.0
+    kd: ArrayLike = 50.0
 
     def arrays(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         out = []
@@ -87,7 +89,7 @@ class MotorPDController:
     def __init__(
         self,
         robot: ElasticRobot,
-        trajectory: Any,
+        trajectory: Trajectory | LazyTrajectory,
         gains: ControlGains | None = None,
         feedforward: str = "gravity",
         *,
@@ -138,7 +140,7 @@ class MotorPDController:
         else:
             self.theta_d, self.dtheta_d, self.tau_d = self._tables(trajectory)
 
-    def _tables(self, traj: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _tables(self, traj: Trajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(theta_d, dtheta_d, tau_d) (rows of ``traj``'s samples), read-only."""
         robot = self.robot
         model, data = robot.model, robot.model.createData()
@@ -197,7 +199,7 @@ class MotorPDController:
         )
 
 
-def _link_torque_and_rate(robot: ElasticRobot, traj: Any) -> tuple[np.ndarray, np.ndarray]:
+def _link_torque_and_rate(robot: ElasticRobot, traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """``tau_Jd = RNEA(q, dq, ddq)`` and its time derivative along the trajectory."""
     model, data = robot.model, robot.model.createData()
     q, dq, ddq, d3q = (np.asarray(a, dtype=float) for a in (traj.q, traj.dq, traj.ddq, traj.d3q))

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 from ..model.robot import ElasticRobot
@@ -13,7 +13,6 @@ from .control import ControlGains
 
 __all__ = ["motor_pd_gains"]
 
-ArrayLike = Any
 
 
 def motor_pd_gains(

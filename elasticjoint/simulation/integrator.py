@@ -16,7 +16,7 @@ constant. With a configuration-dependent ``M(q)`` the velocity update is not
 symplectic, with or without gravity, and in fast free motion the energy
 ``E_J`` (eq. 8) drifts at a rate O(h): 0.03 J/s at h = 1e-4 s on the 3R
 tumbling under gravity at about 1 rad/s, 0.007 J/s without gravity from
-dq = (3, 2, -3) rad/s (tests/test_integrator.py); well under 0.01 W in the
+dq = (3, 2, -3) rad/s (tests/simulation/test_integrator.py); well under 0.01 W in the
 report's controlled runs. :class:`SymplecticEuler`
 (``integrator="symplectic"``) is the momentum-form symplectic Euler, with no
 drift, at about three times the cost; :class:`StormerVerlet` is second order.
@@ -44,7 +44,7 @@ another order: about 1e-16 relative per step).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -52,10 +52,10 @@ import pinocchio as pin
 from ..errors import ParameterError
 from ..model.friction import FrictionModel, NoFriction, ViscousFriction
 from ..model.robot import ElasticRobot, State
+from .protocols import PlantExternalTorque
 
-__all__ = ["SemiImplicitEuler", "StormerVerlet", "SymplecticEuler", "INTEGRATORS", "make_integrator"]
+__all__ = ["SemiImplicitEuler", "StormerVerlet", "SymplecticEuler", "INTEGRATORS"]
 
-ExternalTorque = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
 def _split_friction(model: FrictionModel, n: int) -> tuple[np.ndarray, FrictionModel | None]:
@@ -343,7 +343,7 @@ class SemiImplicitEuler:
         self,
         tau_m: np.ndarray,
         substeps: int,
-        external: ExternalTorque | None = None,
+        external: PlantExternalTorque | None = None,
         t0: float = 0.0,
     ) -> None:
         """Advance by ``substeps`` plant steps with ``tau_m`` [Nm] held constant (zero-order hold).
@@ -366,7 +366,7 @@ class SemiImplicitEuler:
         else:
             self._advance_external(substeps, self._row_external(external), t0)
 
-    def _row_external(self, external: ExternalTorque | None) -> ExternalTorque | None:
+    def _row_external(self, external: PlantExternalTorque | None) -> PlantExternalTorque | None:
         """A batch's ``(t, Q) -> (1, n)`` torque as the single run's ``(t, q) -> (n,)``."""
         if external is None or self._single:
             return external
@@ -388,7 +388,7 @@ class SemiImplicitEuler:
             P.dot(z0, out=out1)
             out0[:] = out1
 
-    def _advance_external(self, substeps: int, external: ExternalTorque, t0: float) -> None:
+    def _advance_external(self, substeps: int, external: PlantExternalTorque, t0: float) -> None:
         """:meth:`_advance_plain` with an external torque added to the link torque of every step."""
         aba, model, data, P, h, add = pin.aba, self._model, self._data, self._P, self.h, np.add
         tau_in = self._tau_in
@@ -416,7 +416,7 @@ class SemiImplicitEuler:
         else:
             np.matmul(Pb, src[:, :, None], out=dst[:, :, None])
 
-    def _batch_link_torque(self, w: _WorkVector, external: ExternalTorque | None, t: float) -> np.ndarray:
+    def _batch_link_torque(self, w: _WorkVector, external: PlantExternalTorque | None, t: float) -> np.ndarray:
         """The (V, n) link torques ABA receives: linear part, plus external, minus nonlinear link friction;
         nonlinear motor friction written into the ``f`` slots."""
         link = w.TAU
@@ -438,7 +438,7 @@ class SemiImplicitEuler:
         """``q_ddot`` of every variant by Pinocchio's parallel ABA, written into the work vectors."""
         pin.abaInParallel(self.threads, self._pool, w.QT, w.DQT, link_torque.T, w.DDQT)
 
-    def _advance_batch(self, substeps: int, external: ExternalTorque | None, t0: float) -> None:
+    def _advance_batch(self, substeps: int, external: PlantExternalTorque | None, t0: float) -> None:
         """Every variant at once: the parallel ABA, then one product for all work vectors."""
         h, P, PT, Pb = self.h, self._P, self._PT, self._Pb
         w0, w1 = self._work
@@ -449,7 +449,7 @@ class SemiImplicitEuler:
         if substeps & 1:
             w0.TARGET[...] = w1.TARGET
 
-    def _link_torque(self, w: _WorkVector, external: ExternalTorque | None, t: float) -> np.ndarray:
+    def _link_torque(self, w: _WorkVector, external: PlantExternalTorque | None, t: float) -> np.ndarray:
         """The link torque ABA receives: the linear part, plus external, minus nonlinear link friction."""
         if external is None and self._link_nonlinear is None:
             return w.tau
@@ -462,7 +462,7 @@ class SemiImplicitEuler:
             tau_in -= self._link_nonlinear.torque(w.dq)
         return tau_in
 
-    def _advance_general(self, substeps: int, external: ExternalTorque | None, t0: float) -> None:
+    def _advance_general(self, substeps: int, external: PlantExternalTorque | None, t0: float) -> None:
         """Any friction model: the same step, with the nonlinear terms evaluated in Python."""
         aba, model, data, P, h = pin.aba, self._model, self._data, self._P, self.h
         motor_f = self._motor_nonlinear
@@ -534,7 +534,7 @@ class StormerVerlet(SemiImplicitEuler):
         self,
         tau_m: np.ndarray,
         substeps: int,
-        external: ExternalTorque | None = None,
+        external: PlantExternalTorque | None = None,
         t0: float = 0.0,
     ) -> None:
         """Advance by ``substeps`` Verlet steps with ``tau_m`` held (arguments of
@@ -560,7 +560,7 @@ class StormerVerlet(SemiImplicitEuler):
             if motor_f is not None:  # and the motor friction the next drift predicts with
                 w.f[:] = mid.f
 
-    def _advance_verlet_batch(self, substeps: int, external: ExternalTorque | None, t0: float) -> None:
+    def _advance_verlet_batch(self, substeps: int, external: PlantExternalTorque | None, t0: float) -> None:
         h = self.h
         w, mid = self._work
         for i in range(substeps):
@@ -591,7 +591,7 @@ class SymplecticEuler(SemiImplicitEuler):
     The exact symplectic Euler solves ``f`` at the new velocity; the linear
     predictor ``v*`` is O(h^2) from it, which leaves an O(h^3) defect per step:
     in free motion the energy stays in an O(h) band with no drift measurable
-    over 20 s (tests/test_integrator.py). It costs about three times a
+    over 20 s (tests/simulation/test_integrator.py). It costs about three times a
     :class:`SemiImplicitEuler` step (Coriolis matrix and gravity besides ABA,
     and its update is not fused into one matrix product).
     """
@@ -623,7 +623,7 @@ class SymplecticEuler(SemiImplicitEuler):
         self,
         tau_m: np.ndarray,
         substeps: int,
-        external: ExternalTorque | None = None,
+        external: PlantExternalTorque | None = None,
         t0: float = 0.0,
     ) -> None:
         """Advance by ``substeps`` steps with ``tau_m`` held (arguments of :meth:`SemiImplicitEuler.advance`)."""
@@ -662,7 +662,7 @@ class SymplecticEuler(SemiImplicitEuler):
             x[: 2 * self.n] += h * x[2 * self.n :]
 
     def _advance_symplectic_batch(
-        self, tau_m: np.ndarray, substeps: int, external: ExternalTorque | None, t0: float
+        self, tau_m: np.ndarray, substeps: int, external: PlantExternalTorque | None, t0: float
     ) -> None:
         """The same step for every variant: Pinocchio's calls variant by variant, the rest on (V, n)."""
         aba, coriolis, gravity = pin.aba, pin.computeCoriolisMatrix, pin.computeGeneralizedGravity

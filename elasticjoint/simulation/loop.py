@@ -14,13 +14,14 @@ from __future__ import annotations
 import math
 import time as _time
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .._checks import check_rates
 from ..errors import ParameterError, SimulationError
@@ -32,6 +33,7 @@ from ..monitors.stage import MonitorStage
 from .control import ControlStage
 from .integrator import make_integrator
 from .point_forces import ContactTorques
+from .protocols import BindableExternal, Controller, ExternalTorque
 from .result import STATE_COLUMNS, LogWriter, SimulationResult, open_log
 from .sensors import IDEAL_SENSORS, OriginalModelNoise, SensorModel, SensorReader
 
@@ -44,10 +46,8 @@ __all__ = [
     "STATE_COLUMNS",
 ]
 
-ArrayLike = Any
-Controller = Callable[[float, Measurement], ArrayLike]
-ExternalTorque = Callable[[float, np.ndarray], np.ndarray | None]
-
+#: The external torque a run takes: None, a constant (n,) torque [Nm], a callable, or an object to bind.
+External = ExternalTorque | BindableExternal | ArrayLike | None
 
 
 def divergence_error(t_k: float, control_period: float, plant_step: float, who: str = "") -> SimulationError:
@@ -73,16 +73,16 @@ class RunSpec:
     robot: ElasticRobot
     duration: float
     initial_state: State | None = None
-    controller: Any = None
-    tau_m: Any = None
-    external: Any = None
+    controller: Controller | None = None
+    tau_m: ArrayLike | None = None
+    external: External = None
     sensors: SensorModel | OriginalModelNoise | None = None
-    monitors: Sequence[Any] = ()
+    monitors: Sequence[Monitor] = ()
     plant_step: float = 1e-4
     control_period: float = 1e-3
     metadata: Mapping[str, Any] | None = None
     integrator: str = "euler"
-    log: Any = None
+    log: str | Path | LogWriter | None = None
     log_chunk: int = 10000
 
 
@@ -93,8 +93,8 @@ def simulate(
     *,
     controller: Controller | None = None,
     tau_m: ArrayLike | None = None,
-    external: Any = None,
-    sensors: SensorModel | None = None,
+    external: External = None,
+    sensors: SensorModel | OriginalModelNoise | None = None,
     monitors: Sequence[Monitor] = (),
     plant_step: float = 1e-4,
     control_period: float = 1e-3,
@@ -197,11 +197,11 @@ def simulate_batch(
     duration: float,
     initial_states: State | Sequence[State | None] | None = None,
     *,
-    controllers: Any = None,
-    tau_m: Any = None,
-    externals: Any = None,
+    controllers: Controller | Sequence[Controller | None] | None = None,
+    tau_m: ArrayLike | Sequence[ArrayLike | None] | None = None,
+    externals: External | Sequence[External] = None,
     sensors: SensorModel | Sequence[SensorModel | None] | None = None,
-    monitors: Sequence[Sequence[Any]] | None = None,
+    monitors: Sequence[Sequence[Monitor]] | None = None,
     plant_step: float = 1e-4,
     control_period: float = 1e-3,
     num_threads: int | None = None,

@@ -21,19 +21,9 @@ from .._checks import as_torque
 from ..errors import ModelError, ParameterError, ScheduleError
 from ..model.points import LinkPoint, PointSet
 from ..model.robot import ElasticRobot
+from .protocols import PlantExternalTorque
 
-__all__ = [
-    "PointForce",
-    "ContactSchedule",
-    "BoundSchedule",
-    "PointForceTorque",
-    "ContactTorques",
-    "resolve_external",
-    "PROFILES",
-    "report_contacts",
-    "contact_labels",
-    "contact_force_series",
-]
+__all__ = ["PointForce", "ContactSchedule", "report_contacts"]
 
 #: Time profiles of a point force.
 PROFILES = ("constant", "ramp")
@@ -304,10 +294,9 @@ class _PointMassTorque:
         pin.rneaInParallel(self.threads, self.pool, q.T, zeros.T, zeros.T, out.T)
 
 
-ExternalTorque = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
-def resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque | None, Any]:
+def resolve_external(external: Any, robot: ElasticRobot) -> tuple[PlantExternalTorque | None, Any]:
     """``simulate``'s ``external`` as (callable ``(t, q, dq) -> tau_ext`` or None, activity test or None).
 
     A callable ``(t, q) -> tau_ext`` is called with the link position; one with
@@ -332,7 +321,7 @@ def resolve_external(external: Any, robot: ElasticRobot) -> tuple[ExternalTorque
     return (lambda t, q, dq: const), None
 
 
-def _checked(fn: Callable[..., Any], n: int, uses_velocity: bool) -> ExternalTorque:
+def _checked(fn: Callable[..., Any], n: int, uses_velocity: bool) -> PlantExternalTorque:
     """``fn`` as ``(t, q, dq) -> tau_ext``, every value checked: n finite torques, else SimulationError."""
     name = getattr(fn, "__qualname__", None) or type(fn).__name__
 
@@ -375,7 +364,7 @@ class ContactTorques:
             self._fn, self._active = fn, active
             return
         groups: dict[tuple, list[int]] = {}
-        self.generic: list[tuple[int, ExternalTorque, Any]] = []
+        self.generic: list[tuple[int, PlantExternalTorque, Any]] = []
         for i, (fn, active) in enumerate(resolved):
             if fn is None:
                 continue
@@ -397,7 +386,7 @@ class ContactTorques:
             self.groups.append((idx, terms, np.zeros((m, self.n)), np.zeros((m, self.n)), np.zeros((m, self.n))))
 
     # ----------------------------------------------------------- one variant
-    def _single_period(self, t0: float, t1: float) -> ExternalTorque | None:
+    def _single_period(self, t0: float, t1: float) -> PlantExternalTorque | None:
         if self._fast is not None:
             return self._fast.for_period(t0, t1)
         fn, active = self._fn, self._active
@@ -406,7 +395,7 @@ class ContactTorques:
         return fn
 
     # -------------------------------------------------------------- the stage
-    def period(self, t0: float, t1: float) -> ExternalTorque | None:
+    def period(self, t0: float, t1: float) -> PlantExternalTorque | None:
         """``(t, q) -> tau_ext`` over what may act in ``[t0, t1)``, or None when nothing can.
 
         One variant: ``q`` and the result are (n,); a batch: (V, n).

@@ -42,8 +42,6 @@ __all__ = [
     "UNITS",
     "LOG_FORMAT",
     "LOG_FORMAT_VERSION",
-    "log_header",
-    "log_schema",
     "read_log",
     "read_log_columns",
     "read_log_header",

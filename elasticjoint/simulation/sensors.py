@@ -19,14 +19,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..measurement import Measurement
 
-__all__ = [
-    "SensorModel",
-    "OriginalModelNoise",
-    "SensorReader",
-    "IDEAL_SENSORS",
-    "VELOCITY_SOURCES",
-    "CHANNELS",
-]
+__all__ = ["SensorModel", "OriginalModelNoise", "SensorReader", "IDEAL_SENSORS"]
 
 #: How the velocities reach the controller and the monitors.
 VELOCITY_SOURCES = ("measured", "finite-difference")

@@ -1,5 +1,7 @@
 """Desired motion: the report's tool-tip path (eqs. 15-17), joint waypoints, Cartesian paths and IK.
 
+* :mod:`~elasticjoint.trajectories.protocols`: what a trajectory is (:class:`Trajectory`,
+  :class:`LazyTrajectory`, :class:`TrajectoryPlan`, :class:`CartesianPath`).
 * :mod:`~elasticjoint.trajectories.report_path`: the path of eqs. 15-17 and the 3R
   elbow's closed-form inverse kinematics (:func:`report_joint_trajectory`).
 * :mod:`~elasticjoint.trajectories.joint`: rest-to-rest waypoint splines for any
@@ -17,42 +19,26 @@ table and is sampled where needed, for runs of hours.
 
 from __future__ import annotations
 
-from .cartesian import CartesianWaypointPath, cartesian_trajectory, inverse_kinematics
-from .joint import (
-    TIMING_LAWS,
-    PlannedTrajectory,
-    SampledTrajectory,
-    WaypointSpline,
-    joint_limit_violations,
-    joint_trajectory,
-)
-from .report_path import (
-    REPORT_LENGTHS,
-    CartesianPath,
-    JointTrajectory,
-    ReportPath,
-    elbow3r_forward_kinematics,
-    elbow3r_inverse_kinematics,
-    elbow3r_joint_trajectory,
-    report_joint_trajectory,
-)
+from .cartesian import CartesianWaypointPath, TipWaypoints, cartesian_trajectory, inverse_kinematics
+from .joint import PlannedTrajectory, SampledTrajectory, joint_limit_violations, joint_trajectory
+from .protocols import CartesianPath, LazyTrajectory, Trajectory, TrajectoryPlan
+from .report_path import JointTrajectory, ReportPath, elbow3r_inverse_kinematics, report_joint_trajectory
 
 __all__ = [
+    "Trajectory",
+    "LazyTrajectory",
+    "TrajectoryPlan",
     "CartesianPath",
     "ReportPath",
-    "JointTrajectory",
-    "REPORT_LENGTHS",
-    "elbow3r_forward_kinematics",
-    "elbow3r_inverse_kinematics",
-    "elbow3r_joint_trajectory",
     "report_joint_trajectory",
-    "TIMING_LAWS",
+    "JointTrajectory",
+    "elbow3r_inverse_kinematics",
+    "joint_trajectory",
     "PlannedTrajectory",
     "SampledTrajectory",
-    "WaypointSpline",
-    "joint_trajectory",
     "joint_limit_violations",
     "CartesianWaypointPath",
-    "inverse_kinematics",
+    "TipWaypoints",
     "cartesian_trajectory",
+    "inverse_kinematics",
 ]

@@ -28,25 +28,25 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..errors import ParameterError
 from ..model.robot import ElasticRobot
 from .joint import PlannedTrajectory, WaypointSpline, control_grid, refuse_limit_violations
+from .protocols import CartesianPath
 
 __all__ = ["CartesianWaypointPath", "TipWaypoints", "inverse_kinematics", "cartesian_trajectory"]
 
-ArrayLike = Any
 
 
 @dataclass(frozen=True, eq=False)
 class CartesianWaypointPath:
     """A tool-tip path of straight segments through points, at rest at each.
 
-    Implements :class:`elasticjoint.trajectories.report_path.CartesianPath`
+    Implements :class:`elasticjoint.trajectories.protocols.CartesianPath`
     (``evaluate(t, order)``), like the report's :class:`~elasticjoint.trajectories.report_path.ReportPath`.
 
     Args:
@@ -224,7 +224,7 @@ def _solve_ik(point: _TipPoint, target: np.ndarray, q: np.ndarray, posture: np.n
 
 def cartesian_trajectory(
     robot: ElasticRobot,
-    path: Any,
+    path: CartesianPath,
     q_init: ArrayLike,
     *,
     duration: float | None = None,

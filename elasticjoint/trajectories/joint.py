@@ -19,13 +19,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._checks import check_rates
 from ..errors import ParameterError
 from ..model.robot import ElasticRobot
+from .protocols import Sampler, Trajectory
 
 __all__ = [
-    "TIMING_LAWS",
     "PlannedTrajectory",
     "SampledTrajectory",
     "WaypointSpline",
@@ -33,7 +34,6 @@ __all__ = [
     "joint_limit_violations",
 ]
 
-ArrayLike = Any
 
 # Rest-to-rest timing laws s(tau), tau in [0, 1]: power-series coefficients.
 _LAW_COEFFS: dict[str, tuple[float, ...]] = {
@@ -206,7 +206,7 @@ class SampledTrajectory:
         return _resampled(self.sampler, self.order, self.info, times)
 
 
-def _resampled(sampler: Any, order: int, info: Any, times: ArrayLike) -> PlannedTrajectory:
+def _resampled(sampler: Sampler, order: int, info: dict[str, Any] | None, times: ArrayLike) -> PlannedTrajectory:
     """``sampler`` at ``times`` as a :class:`PlannedTrajectory` of ``order`` (the higher derivatives None)."""
     tt = _times_1d(times)
     parts = sampler(tt, order)
@@ -329,7 +329,7 @@ def joint_trajectory(
     return PlannedTrajectory(t, *parts, sampler=sampler, info=info)
 
 
-def joint_limit_violations(robot: ElasticRobot, trajectory: Any) -> list[dict[str, Any]]:
+def joint_limit_violations(robot: ElasticRobot, trajectory: Trajectory) -> list[dict[str, Any]]:
     """Where a trajectory leaves the URDF position limits: one dict per joint that does.
 
     Keys ``joint``, ``lower``, ``upper``, ``min``, ``max``, ``first_time``.

@@ -11,17 +11,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ParameterError
+from .protocols import CartesianPath
 
 __all__ = [
-    "CartesianPath", "ReportPath", "JointTrajectory", "REPORT_LENGTHS",
-    "elbow3r_forward_kinematics", "elbow3r_inverse_kinematics",
-    "elbow3r_joint_trajectory", "report_joint_trajectory",
+    "ReportPath",
+    "JointTrajectory",
+    "REPORT_LENGTHS",
+    "elbow3r_forward_kinematics",
+    "elbow3r_inverse_kinematics",
+    "report_joint_trajectory",
 ]
 
 REPORT_LENGTHS: tuple[float, float, float] = (0.5, 0.5, 0.4)
@@ -42,15 +45,6 @@ def _check_times(t: ArrayLike, name: str = "t") -> tuple[NDArray[np.float64], bo
     if arr.ndim > 1 or not np.all(np.isfinite(arr)):
         raise ParameterError(name, t, "must be a finite scalar or 1-D array of times")
     return np.atleast_1d(arr), arr.ndim == 0
-
-
-@runtime_checkable
-class CartesianPath(Protocol):
-    """A tool-tip path: anything with ``evaluate(t, order)`` like :class:`ReportPath`."""
-
-    def evaluate(self, t: ArrayLike, order: int = 2) -> tuple[NDArray[np.float64], ...]:
-        """Return (position, velocity, ...) up to ``order``, see :meth:`ReportPath.evaluate`."""
-        ...
 
 
 @dataclass(frozen=True)

@@ -9,16 +9,8 @@ import pinocchio as pin
 import pytest
 
 from elasticjoint import ParameterError, load_robot, simulate
-from elasticjoint.bodies import (
-    BODY_REGIONS,
-    BodyContact,
-    Box,
-    Capsule,
-    ContactLog,
-    Obstacle,
-    Sphere,
-    body_region,
-)
+from elasticjoint.bodies import BODY_REGIONS, BodyContact, Box, Capsule, Obstacle, Sphere, body_region
+from elasticjoint.bodies.body_contact import ContactLog
 
 
 @pytest.fixture(scope="module")

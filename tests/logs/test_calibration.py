@@ -14,7 +14,7 @@ from elasticjoint.logs.calibration import ModelCalibrationSettings, calibrate_mo
 from elasticjoint.logs.monitor import calibrate_log
 from elasticjoint.logs.reader import LogReader
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 @pytest.fixture(scope="module")

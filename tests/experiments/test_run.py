@@ -26,9 +26,8 @@ from elasticjoint.experiments import (
     expand_cases,
     run_scenario,
     run_scenarios,
-    summarize_phases,
 )
-from elasticjoint.experiments.evaluation import quiet_mask
+from elasticjoint.experiments.evaluation import quiet_mask, summarize_phases
 
 QUIET_PHASES = ("A", "C", "E", "FG", "H")
 SETTLE = 5.0 / K_SIGMA

@@ -10,12 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from _runs import Q_START, ideal_robot, ideal_run
+from elasticjoint.trajectories.report import elbow3r_forward_kinematics
 
 from elasticjoint import Measurement, ParameterError, simulate
 from elasticjoint.experiments import SCENARIOS, run_scenario
 from elasticjoint.simulation.control import ControlGains, MotorPDController
 from elasticjoint.simulation.integrator import SemiImplicitEuler
-from elasticjoint.trajectories import elbow3r_forward_kinematics, report_joint_trajectory
+from elasticjoint.trajectories import report_joint_trajectory
 
 PERIOD = 1e-3
 

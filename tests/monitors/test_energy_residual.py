@@ -26,7 +26,8 @@ from _runs import (
 
 from elasticjoint import ElasticJointError, ParameterError
 from elasticjoint.errors import MeasurementError
-from elasticjoint.experiments import SCENARIOS, build_monitors, run_scenario
+from elasticjoint.experiments import SCENARIOS, run_scenario
+from elasticjoint.experiments.run import build_monitors
 from elasticjoint.monitors import EnergyResidual
 
 FIELDS = ("q", "dq", "theta", "dtheta", "tau_J")

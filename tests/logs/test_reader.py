@@ -11,7 +11,7 @@ import pytest
 from elasticjoint.errors import LogError
 from elasticjoint.logs.reader import LogReader, parse_column_map, resolve_columns
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 EXCERPT = DATA / "iiwa14_J2_chirp_excerpt.csv.gz"
 
 

@@ -12,7 +12,7 @@ from elasticjoint.model.friction import CoulombViscousFriction
 from elasticjoint.monitors import MomentumResidual
 from elasticjoint.monitors.stream import LinkMomentumStream
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 @pytest.fixture(scope="module")

@@ -7,18 +7,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from elasticjoint.trajectories.report import elbow3r_forward_kinematics, elbow3r_joint_trajectory
 
 from elasticjoint.errors import ParameterError
 from elasticjoint.trajectories import (
     JointTrajectory,
     ReportPath,
-    elbow3r_forward_kinematics,
     elbow3r_inverse_kinematics,
-    elbow3r_joint_trajectory,
     report_joint_trajectory,
 )
 
-URDF = Path(__file__).resolve().parents[1] / "robots" / "elbow3r.urdf"
+URDF = Path(__file__).resolve().parents[2] / "robots" / "elbow3r.urdf"
 L1, L2, L3 = 0.5, 0.5, 0.4
 W = math.pi / 9
 # By hand: theta(10 s) = 10 pi / 9 = 200 deg.

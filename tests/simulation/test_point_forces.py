@@ -10,11 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from _runs import ideal_robot, ideal_run
+from elasticjoint.trajectories.report import elbow3r_forward_kinematics
 
 from elasticjoint import ElasticJointError
 from elasticjoint.errors import ScheduleError
 from elasticjoint.simulation.point_forces import ContactSchedule, PointForce, contact_labels, report_contacts
-from elasticjoint.trajectories import elbow3r_forward_kinematics
 
 POSES = [np.array([0.4, -0.6, 1.3]), np.array([np.pi / 2, -0.8230, 1.9823]), np.array([-1.0, 0.3, 0.7])]
 #: a time inside each of the report's contacts B, D, F, G

@@ -32,7 +32,7 @@ from elasticjoint.plotting.report_figures import ZOOM_WINDOWS, measurements  # n
 from elasticjoint.plotting.robot import robot_geometry  # noqa: E402
 from elasticjoint.trajectories import ReportPath  # noqa: E402
 
-EXAMPLES = Path(__file__).parents[1] / "examples"
+EXAMPLES = Path(__file__).parents[2] / "examples"
 
 
 @pytest.fixture(scope="module")

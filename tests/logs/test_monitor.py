@@ -16,7 +16,7 @@ from elasticjoint.logs.monitor import InjectedContact, available_monitors, calib
 from elasticjoint.logs.reader import LogReader
 from elasticjoint.monitors import MomentumResidual
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 EXCERPT = DATA / "iiwa14_J2_chirp_excerpt.csv.gz"
 
 

@@ -35,12 +35,13 @@ import pytest
 import elasticjoint as ej
 from elasticjoint import ElasticRobot, ParameterError, State, load_robot, simulate
 from elasticjoint.errors import ModelError, ScheduleError
-from elasticjoint.experiments import quiet_sigma, run_study
+from elasticjoint.experiments import run_study
+from elasticjoint.experiments.evaluation import quiet_sigma
 from elasticjoint.model.catalog import available_robots, describe_robot, example_robot_data_directory
 from elasticjoint.simulation.point_forces import ContactSchedule, PointForce
 from elasticjoint.trajectories import joint_trajectory
 
-ROBOTS = Path(__file__).parents[1] / "robots"
+ROBOTS = Path(__file__).parents[2] / "robots"
 READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
 ARMS = {"panda": 7, "ur5": 6, "xarm7": 7}
 

@@ -63,7 +63,7 @@ def test_a_batch_with_and_without_limits_equals_its_runs():
 def test_sidecar_torque_limit(tmp_path):
     from pathlib import Path
 
-    source = Path(__file__).resolve().parents[1] / "robots"
+    source = Path(__file__).resolve().parents[2] / "robots"
     (tmp_path / "elbow3r.urdf").write_text((source / "elbow3r.urdf").read_text())
     text = (source / "elbow3r.toml").read_text()
     assert "torque_limit" not in text

@@ -11,20 +11,18 @@ import pytest
 
 from elasticjoint.campaigns import (
     CampaignConfig,
-    LinkSurfaces,
     calibrate_thresholds,
-    chunks,
-    cluster_size,
-    component_matrix,
-    component_names,
-    draw_run,
     load_threshold_calibration,
     parse_detector,
     roc,
     run_campaign,
-    simulate_chunk,
     summarize,
 )
+from elasticjoint.campaigns.detectors import component_matrix, component_names
+from elasticjoint.campaigns.generator import draw_run
+from elasticjoint.campaigns.runner import chunks, simulate_chunk
+from elasticjoint.campaigns.surfaces import LinkSurfaces
+from elasticjoint.campaigns.threshold_calibration import cluster_size
 from elasticjoint.cli import main
 from elasticjoint.detection.events import quiet_mask
 from elasticjoint.detection.thresholds import fit_threshold, window_maxima
