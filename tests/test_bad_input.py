@@ -50,18 +50,21 @@ class BadInput:
 
     Attributes:
         name: the input class, as a reader would describe it.
-        error: the exception class it gets (a warning class for a warned run).
-        excerpt: a piece of the message, as the test finds it.
+        error: the exception class it gets (a warning class for a warned run), or None for an
+            input that is legal and is kept harmless (``excerpt`` then says how).
+        excerpt: a piece of the message, as the test finds it; or, without an error, what the input gets.
         test_id: the pytest node of the test that checks it.
     """
 
     name: str
-    error: type
+    error: type | None
     excerpt: str
     test_id: str
 
     @property
     def what_it_gets(self) -> str:
+        if self.error is None:
+            return f"accepted: {self.excerpt}"
         return f"`{self.error.__name__}`: “{self.excerpt}”"
 
 
@@ -156,6 +159,14 @@ BAD_INPUTS: tuple[BadInput, ...] = (
              "cannot read", "tests/test_properties.py::test_a_corrupted_robot_log_is_refused_or_read_as_written"),
     BadInput("random sidecar TOML values (wrong type, negative, NaN, missing, unknown key)", ParameterError,
              "must be a number", "tests/test_properties.py::test_a_sidecar_is_refused_naming_the_key_or_loaded_as_written"),
+    # the issue "Trust on a user's own robot and data": scripts from names, campaigns that mix
+    BadInput("a URDF robot name, link name or log contact label holding `</script><script>...` or `<img onerror>`",
+             None, "written as text (HTML-escaped in the page, a `<`/`>`/`&`-escaped JSON string in its script): "
+             "nothing runs in Chromium, the name shows as the title",
+             "tests/test_replay_security.py::test_in_chromium_no_script_runs_and_the_names_show_as_text"),
+    BadInput("a URDF link name or robot name with `<`, `&` or `|` in a campaign's report.md", None,
+             "written as Markdown text (`&lt;`, `&amp;`, `\\|`): no HTML, no extra table column",
+             "tests/test_replay_security.py::test_campaign_report_cells_are_text_not_html_nor_columns"),
 )
 
 _BY_TEST: dict[str, list[BadInput]] = {}

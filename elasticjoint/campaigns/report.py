@@ -91,12 +91,20 @@ def plot_delays(rows: pd.DataFrame, path: str | Path, title: str = "") -> None:
     plt.close(fig)
 
 
+def markdown_text(text: Any) -> str:
+    """``text`` as literal Markdown text: a link name or a robot's name from a URDF (or a path given on
+    the command line) can hold ``<``, ``&`` or ``|``, which a Markdown viewer would read as HTML or as a
+    table's column break."""
+    out = str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return out.replace("|", "\\|").replace("\n", " ").replace("\r", " ")
+
+
 def _fmt(x: Any, spec: str = ".3g") -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "-"
     if isinstance(x, (float, np.floating)):
         return format(float(x), spec)
-    return str(x)
+    return markdown_text(x)
 
 
 def _threshold_text(entry: Any) -> str:
@@ -109,7 +117,7 @@ def _threshold_text(entry: Any) -> str:
 
 def table(df: pd.DataFrame, columns: list[tuple[str, str, str]]) -> str:
     """A Markdown table of ``df``'s columns (key, header, format)."""
-    lines = ["| " + " | ".join(h for _, h, _ in columns) + " |", "|" + "---|" * len(columns)]
+    lines = ["| " + " | ".join(markdown_text(h) for _, h, _ in columns) + " |", "|" + "---|" * len(columns)]
     for _, row in df.iterrows():
         cells = []
         for key, _, spec in columns:
@@ -141,7 +149,7 @@ def calibration_table(cal: Any) -> str:
              "fitted false alarms / h | windows above in calibration data |",
              "|---|---|---|---|---|---|---|"]
     for name, e in d["detectors"].items():
-        lines.append(f"| {name} | {_threshold_text(e['threshold'])} | {_threshold_text(e['ci'][0])} .. "
+        lines.append(f"| {markdown_text(name)} | {_threshold_text(e['threshold'])} | {_threshold_text(e['ci'][0])} .. "
                      f"{_threshold_text(e['ci'][1])} | {METHODS.get(e['method'], e['method'])} | "
                      f"{e['cluster_size']:.2g} | {_fmt(e['false_alarms_per_hour'])} | {e['observed_false_alarms']} |")
     return "\n".join(lines)
@@ -153,7 +161,7 @@ def report_markdown(result: CampaignResult, heading: str = "#", figures: str = "
     h = heading
     n_free = int(rows.loc[rows["twin"], "run"].nunique()) if len(rows) else 0
     parts = [
-        f"{h} Campaign: {c.robot}, case {c.case}",
+        f"{h} Campaign: {markdown_text(c.robot)}, case {markdown_text(c.case)}",
         "",
         f"{c.runs} motions of {c.duration:g} s (seed {c.seed}, motion: {c.motion_kind}); contacts: {c.contacts}"
         + (f", {c.contacts_per_run} per run, {c.magnitude[0]:g}-{c.magnitude[1]:g} N, profiles {', '.join(c.profiles)}"

@@ -162,10 +162,10 @@ window.elasticjoint = {ready: false, errors: [], warnings: [], commands: 0};
 
 _TAIL_SCRIPT = """<div id="elasticjoint-status" hidden data-ready="0"></div>
 <script>
-/* elasticjoint replay of {title_js}.
-   Open with #t=SECONDS (or ?t=SECONDS) to start paused at that time. */
+/* elasticjoint replay. Open with #t=SECONDS (or ?t=SECONDS) to start paused at that time. */
 (function () {{
   var ej = window.elasticjoint, expected = {count};
+  ej.title = {title_js};
   var handle = viewer.handle_command_bytearray.bind(viewer);
   function param(name) {{
     var s = location.search.replace(/^\\?/, "") + "&" + location.hash.replace(/^#/, "");
@@ -175,6 +175,8 @@ _TAIL_SCRIPT = """<div id="elasticjoint-status" hidden data-ready="0"></div>
   function status() {{
     var el = document.getElementById("elasticjoint-status");
     el.dataset.ready = ej.ready ? "1" : "0";
+    el.dataset.title = ej.title;
+    el.dataset.documenttitle = document.title;
     el.dataset.commands = String(ej.commands);
     el.dataset.time = String(ej.time);
     el.dataset.duration = String(viewer.animator.duration);
@@ -213,18 +215,31 @@ _TAIL_SCRIPT = """<div id="elasticjoint-status" hidden data-ready="0"></div>
 """
 
 
+def script_literal(value: Any) -> str:
+    """``value`` as a JavaScript literal that is safe inside an HTML ``<script>`` element.
+
+    JSON, with ``<``, ``>`` and ``&`` written as ``\\u003c``, ``\\u003e`` and
+    ``\\u0026`` (no ``</script>``, ``<!--`` or ``]]>`` can end or change the
+    element) and every character outside ASCII escaped (U+2028 and U+2029 end
+    a line in older JavaScript). The script reads back the same string.
+    """
+    text = json.dumps(value, ensure_ascii=True, allow_nan=False)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
 def _finish_html(page: str, scene: _Scene, count: int) -> str:
-    """Meshcat's static page plus the title, the error log, the camera target and the #t= seek."""
+    """Meshcat's static page plus the title, the error log, the camera target and the #t= seek.
+
+    The title holds strings of the robot's URDF and of the log (the robot's and the run's
+    names): it is HTML-escaped in ``<title>`` and a :func:`script_literal` in the script.
+    """
     title = f"elasticjoint replay: {scene.data.title} ({scene.robot.name})"
     page = page.replace("<title>MeshCat</title>", f"<title>{_html.escape(title)}</title>", 1)
     if "</head>" in page:
         page = page.replace("</head>", _HEAD_SCRIPT + "</head>", 1)
     else:  # pragma: no cover - another meshcat template
         page = _HEAD_SCRIPT + page
-    tail = _TAIL_SCRIPT.format(
-        title_js=json.dumps(title).replace("*/", "* /"),
-        count=count,
-    )
+    tail = _TAIL_SCRIPT.format(title_js=script_literal(title), count=count)
     i = page.rfind("</body>")
     return page[:i] + tail + page[i:] if i >= 0 else page + tail
 
