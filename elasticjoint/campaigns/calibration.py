@@ -80,6 +80,8 @@ class DetectorCalibration:
         cluster_size: windows above the level per run above it (``k``).
         method: how the level was found, a key of :data:`METHODS`.
         scale: the fit of ``lambda`` to the run peaks (None when loaded from a file).
+        fit: the fit's record as a file holds it (tail parameters and intervals), when loaded
+            from one: written back as it was.
     """
 
     detector: str
@@ -91,6 +93,7 @@ class DetectorCalibration:
     cluster_size: float = 1.0
     method: str = "gumbel"
     scale: ThresholdFit | None = None
+    fit: dict[str, Any] | None = None
 
     def array(self) -> np.ndarray:
         return np.asarray(self.thresholds, dtype=float)
@@ -155,6 +158,8 @@ class Calibration:
             }
             if d.scale is not None:
                 entry["fit"] = {k: v for k, v in d.scale.to_dict().items() if k != "rate_per_hour"}
+            elif d.fit is not None:
+                entry["fit"] = d.fit
             out["detectors"][name] = entry
         return out
 
@@ -183,11 +188,45 @@ def _flat(entry: Any) -> list[float]:
     return [float(entry)]
 
 
+def _entry_values(det: Detector, entry: Any, n: int, what: str) -> list[float]:
+    """A detector's values (thresholds or interval bounds) in the order of its components.
+
+    An any-of detector's entry is read by leaf name (not in the file's order); ValueError names
+    the detector and what is wrong."""
+    if entry is None:
+        raise ValueError(f"detector {det.name!r} has no {what}")
+    if len(det.leaves) > 1 and isinstance(entry, dict):
+        missing = [leaf for leaf in det.leaves if leaf not in entry]
+        if missing:
+            raise ValueError(f"detector {det.name!r} has no {what} for {', '.join(missing)}")
+        entry = {leaf: entry[leaf] for leaf in det.leaves}
+    try:
+        vals = _flat(entry)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"detector {det.name!r} has a {what} that is not numbers: {entry!r}") from exc
+    if len(vals) != det.components(n).size:
+        raise ValueError(f"detector {det.name!r} has {len(vals)} {what}s, expected {det.components(n).size}")
+    return vals
+
+
+def _check_thresholds(name: str, eps: list[float], n: int, path: Path) -> None:
+    """ParameterError unless every threshold is a finite number > 0 (a NaN never fires, -1 always does)."""
+    comps = parse_detector(name).components(n)
+    for c, x in zip(comps, eps, strict=True):
+        if not (np.isfinite(x) and x > 0.0):
+            raise ParameterError(
+                "calibration", str(path),
+                f"detector {name!r} has threshold {x!r} for {component_names(n)[c]}: every threshold must be a finite "
+                "number > 0 (a NaN or an infinite threshold never fires, a negative one always does)",
+            )
+
+
 def load_calibration(path: str | Path) -> Calibration:
     """Read a ``calibration.json`` written by a campaign.
 
     Raises:
-        ParameterError: the file is missing or is not a campaign's calibration.
+        ParameterError: the file is missing or is not a campaign's calibration, or a threshold is
+            missing or is not a finite number > 0 (the message names the detector and the value).
     """
     p = Path(path)
     try:
@@ -196,13 +235,14 @@ def load_calibration(path: str | Path) -> Calibration:
         dets = {}
         for name, e in d["detectors"].items():
             det = parse_detector(name)
-            eps = _flat(e["threshold"])
-            if len(eps) != det.components(n).size:
-                raise ValueError(f"detector {name!r} has {len(eps)} thresholds, expected {det.components(n).size}")
-            lo, hi = (_flat(x) for x in e["ci"])
+            eps = _entry_values(det, e.get("threshold"), n, "threshold")
+            _check_thresholds(det.name, eps, n, p)
+            lo, hi = (_entry_values(det, x, n, "interval bound") for x in e["ci"])
+            fit = e.get("fit")
             dets[det.name] = DetectorCalibration(det.name, tuple(eps), tuple(lo), tuple(hi),
                                                  float(e["false_alarms_per_hour"]), int(e.get("observed_false_alarms", 0)),
-                                                 float(e["cluster_size"]), str(e["method"]))
+                                                 float(e["cluster_size"]), str(e["method"]),
+                                                 fit=dict(fit) if isinstance(fit, dict) else None)
         return Calibration(str(d["robot"]), str(d["case"]), n, float(d["target_false_alarms_per_hour"]),
                            float(d["window"]), int(d["windows"]), float(d["quiet_hours"]), int(d["runs"]),
                            float(d["block"]), dets, str(p))
@@ -211,7 +251,9 @@ def load_calibration(path: str | Path) -> Calibration:
     except KeyError as exc:
         raise ParameterError("calibration", str(p), f"is not a campaign's calibration.json (no key {exc}; one "
                              "written by an earlier version: calibrate again, in a new directory)") from exc
-    except (OSError, ValueError, TypeError) as exc:
+    except (OSError, ValueError, TypeError, AttributeError) as exc:
+        if isinstance(exc, ParameterError) and exc.name == "calibration":  # a threshold, named
+            raise
         raise ParameterError("calibration", str(p), f"is not a campaign's calibration.json ({exc})") from exc
 
 
