@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..contacts import ContactSchedule, PointForce
-from ..errors import ParameterError
+from ..errors import ModelError, ParameterError
 from ..experiments import SCENARIOS, MomentumSettings, Scenario
 from ..monitors.torque_level import TorqueLevel
 from ..robot import ElasticRobot, load_robot
@@ -251,9 +251,36 @@ def _cached(key: tuple, make: Any) -> Any:
     return _CACHE[key]
 
 
-def campaign_robot(name: str) -> ElasticRobot:
-    """The robot, loaded once per process."""
-    return _cached(("robot", name), lambda: load_robot(name))
+def campaign_robot(name: str, expect: str | None = None) -> ElasticRobot:
+    """The robot, loaded once per process.
+
+    With ``expect``, the digest of :func:`~.integrity.robot_identity` the campaign was started
+    with: a robot loaded before its files changed is loaded again (with its surfaces), and a
+    robot that still differs (other files on this machine) is refused.
+
+    Raises:
+        ModelError: with ``expect``, the robot's files here are not those the campaign was started with.
+    """
+    robot = _cached(("robot", name), lambda: load_robot(name))
+    if expect is None:
+        return robot
+    from .integrity import robot_identity
+
+    digest = _cached(("identity", name), lambda: robot_identity(robot)["sha256"])
+    if digest != expect:
+        for key in [k for k in _CACHE if k[0] in ("robot", "surfaces", "identity") and k[1] == name]:
+            del _CACHE[key]
+        robot = _cached(("robot", name), lambda: load_robot(name))
+        digest = _cached(("identity", name), lambda: robot_identity(robot)["sha256"])
+        if digest != expect:
+            import socket
+
+            raise ModelError(
+                f"robot {name!r} on host {socket.gethostname()} is not the robot the campaign was started with "
+                f"(content sha256 {digest[:12]}... here, {expect[:12]}... there): its URDF, sidecar, meshes or "
+                "parameters differ on this machine", name,
+            )
+    return robot
 
 
 def campaign_surfaces(name: str) -> LinkSurfaces:

@@ -14,8 +14,13 @@ one :func:`~elasticjoint.simulation.simulate_runs` batch, one Dask task):
 
 ``DIR/runs.parquet`` is a Parquet dataset (a directory of files,
 ``pandas.read_parquet`` reads it whole). A campaign started again with the same
-settings resumes: the chunks whose files exist are not run again (the
-settings are kept in ``DIR/campaign.json``; other settings are refused).
+settings resumes: the chunks whose files exist are not run again. What the
+numbers depend on is kept in ``DIR/campaign.json`` (the settings, the package's
+version, the calibration file's and the robot's content:
+:func:`~elasticjoint.campaigns.integrity.campaign_record`); a resume with any of
+it changed is refused, naming what changed. One process at a time writes a
+directory (:func:`~elasticjoint.campaigns.integrity.campaign_lock`), and every
+chunk file carries a SHA-256 checked before it is read.
 
 The cluster: ``scheduler="local"`` starts a :class:`distributed.LocalCluster`
 of ``workers`` processes (one thread each) on this machine;
@@ -27,10 +32,12 @@ of ``workers`` processes (one thread each) on this machine;
 from __future__ import annotations
 
 import copy
+import io
 import json
 import os
 import shutil
 import time
+import zipfile
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -42,12 +49,31 @@ import pandas as pd
 
 from ..errors import CalibrationError, ParameterError
 from ..experiments import prepare_run
+from ..robot import load_robot
 from ..simulation import simulate_runs
 from ..thresholds import window_maxima
 from .calibration import Calibration, calibrate, check_runs, load_calibration
 from .detectors import component_matrix, parse_detector
 from .evaluation import COLUMNS, contact_run_rows, free_run_rows
-from .generator import CampaignConfig, base_scenario, campaign_robot, draw_run, run_scenario_of, torque_level
+from .generator import (
+    CampaignConfig,
+    base_scenario,
+    campaign_robot,
+    draw_run,
+    run_scenario_of,
+    run_seeds,
+    torque_level,
+)
+from .integrity import (
+    campaign_lock,
+    campaign_record,
+    read_checked,
+    record_changes,
+    refused_content,
+    remove_stale_temporaries,
+    robot_identity,
+    write_checked,
+)
 
 __all__ = ["CampaignResult", "run_campaign", "simulate_chunk", "chunks", "open_client", "read_runs"]
 
@@ -94,16 +120,25 @@ def _momentum_settling(config: CampaignConfig) -> float:
 
 
 def simulate_chunk(
-    config: CampaignConfig, phase: str, runs: Sequence[int], thresholds: dict[str, list[float]] | None = None
+    config: CampaignConfig, phase: str, runs: Sequence[int], thresholds: dict[str, list[float]] | None = None,
+    robot_sha256: str | None = None,
 ) -> dict[str, Any]:
     """Simulate one chunk (on a worker): its collision-free runs (``"free"``) or its runs with contacts (``"contact"``).
+
+    ``robot_sha256``: the digest of the robot the campaign was started with
+    (:func:`~elasticjoint.campaigns.integrity.robot_identity`); a worker whose robot differs
+    (files changed since it loaded them: loaded again; other files on its machine: refused)
+    does not simulate.
 
     Returns:
         ``"free"``: ``{"runs", "seeds", "counts", "peaks" (sum(counts), 1 + 2n), "wall", "simulated"}``;
         ``"contact"``: ``{"rows": list of row dicts, "wall", "simulated"}``.
+
+    Raises:
+        ModelError: the robot here is not the one of ``robot_sha256``.
     """
     start = time.perf_counter()
-    robot = campaign_robot(config.robot)
+    robot = campaign_robot(config.robot, expect=robot_sha256)
     n = robot.n
     draws = [draw_run(config, i) for i in runs]
     twin = phase == "free"
@@ -199,9 +234,62 @@ def _map(client: Any, tasks: list[tuple[int, tuple]], done: Callable[[int, dict]
 
 # ------------------------------------------------------------------ files
 def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = path.with_name(f".{path.name}.tmp")  # hidden: a Parquet dataset skips it
     write(tmp)
     os.replace(tmp, path)
+
+
+def _write_if_changed(path: Path, text: str) -> None:
+    """Write ``text`` atomically, unless ``path`` holds it already (a finished campaign run again)."""
+    try:
+        if path.read_text() == text:
+            return
+    except (OSError, UnicodeDecodeError):
+        pass
+    _atomic_write(path, lambda p: p.write_text(text))
+
+
+def _read_free(path: Path, runs: Sequence[int], seeds: Sequence[int], width: int) -> dict[str, np.ndarray]:
+    """A collision-free chunk's window peaks, checked: its checksum, its arrays, its runs and their seeds.
+
+    Raises:
+        LogError: a corrupted or truncated file, or one that is not this chunk (the message names
+            the file and says to delete it to recompute it).
+    """
+    data = read_checked(path)
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            out = {k: np.asarray(z[k]) for k in ("runs", "seeds", "counts", "peaks")}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise refused_content(path, f"is not a chunk of window peaks ({type(exc).__name__}: {exc})") from exc
+    if out["runs"].tolist() != list(runs) or out["seeds"].tolist() != list(seeds):
+        raise refused_content(path, f"holds runs {out['runs'].tolist()} (seeds {out['seeds'].tolist()}), not this "
+                                    f"chunk's runs {list(runs)} (seeds {list(seeds)})")
+    peaks, counts = out["peaks"], out["counts"]
+    if (peaks.ndim != 2 or peaks.shape[1] != width or counts.shape != (len(runs),)
+            or int(counts.sum()) != peaks.shape[0]):
+        raise refused_content(path, f"holds peaks of shape {peaks.shape} and counts {counts.tolist()}, not the "
+                                    f"windows of {len(runs)} runs with {width} components")
+    return out
+
+
+def _read_rows(path: Path) -> pd.DataFrame:
+    data = read_checked(path)
+    try:
+        return pd.read_parquet(io.BytesIO(data))
+    except (OSError, ValueError, TypeError, KeyError) as exc:
+        raise refused_content(path, f"is not a Parquet chunk of rows ({type(exc).__name__}: {exc})") from exc
+
+
+def _chunk_files(out: Path) -> list[Path]:
+    """The chunk files of a campaign directory: peaks, thresholds and rows."""
+    state, runs = out / _STATE, out / _RUNS
+    files = sorted(state.glob("free-*.npz")) if state.is_dir() else []
+    if (state / "thresholds.json").is_file():
+        files.append(state / "thresholds.json")
+    if runs.is_dir():
+        files += sorted(runs.glob("*.parquet"))
+    return files
 
 
 def _frame(rows: list[dict]) -> pd.DataFrame:
@@ -212,32 +300,47 @@ def _frame(rows: list[dict]) -> pd.DataFrame:
 
 
 def read_runs(out: str | Path) -> pd.DataFrame:
-    """``DIR/runs.parquet`` as one frame, sorted by run, twin, detector and contact."""
+    """``DIR/runs.parquet`` as one frame, sorted by run, twin, detector and contact.
+
+    Raises:
+        LogError: a chunk file whose content does not match its checksum (or has none).
+    """
     path = Path(out) / _RUNS
     files = sorted(path.glob("*.parquet"))
     if not files:
         return _frame([])
-    df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    df = pd.concat([_read_rows(f) for f in files], ignore_index=True)
     return df.sort_values(["run", "twin", "detector", "contact"], kind="stable", ignore_index=True)
 
 
-def _check_state(out: Path, config: CampaignConfig, calibration_file: str | None) -> None:
-    """Refuse to resume into a directory holding another campaign."""
+def _check_state(out: Path, record: dict[str, Any]) -> None:
+    """Refuse a directory holding another campaign, or this one with other inputs (naming what changed)."""
     meta = out / "campaign.json"
     if not meta.exists():
+        files = _chunk_files(out)
+        if files:
+            raise ParameterError(
+                "out", str(out), f"holds campaign files ({files[0].name}, ...) but no campaign.json: what they were "
+                "computed from is unknown; give a new directory",
+            )
         return
     try:
         old = json.loads(meta.read_text())
     except (OSError, ValueError) as exc:
         raise ParameterError("out", str(out), f"holds an unreadable campaign.json ({exc})") from exc
-    mine = {"config": config.to_dict(), "calibration_file": calibration_file}
-    if {k: old.get(k) for k in mine} != mine:
-        diff = sorted(k for k in mine["config"] if old.get("config", {}).get(k) != mine["config"][k])
-        if old.get("calibration_file") != calibration_file:
-            diff.append("calibration")
+    changes = record_changes(old, record)
+    if changes:
         raise ParameterError(
-            "out", str(out), f"holds another campaign (settings differ: {', '.join(diff)}); give a new directory"
+            "out", str(out), f"holds another campaign, or this one with other inputs ({'; '.join(changes)}): a resume "
+            "would mix the two; give a new directory, or resume with what it was started with",
         )
+
+
+def _check_directory(out: Path, record: dict[str, Any]) -> None:
+    """:func:`_check_state`, and every chunk file against its checksum (a corrupted one is refused before any work)."""
+    _check_state(out, record)
+    for path in _chunk_files(out):
+        read_checked(path)
 
 
 def preflight(config: CampaignConfig, calibration_file: str | Path | None) -> Calibration | None:
@@ -278,26 +381,55 @@ def run_campaign(
         report: write ``roc.png``, ``delays.png`` and ``report.md``.
 
     Raises:
-        ParameterError: an unknown detector, an unreachable scheduler, a
-            calibration for another robot or case, a directory holding another campaign.
+        ParameterError: an unknown detector, an unreachable scheduler, a calibration for
+            another robot or case or with thresholds that are not positive numbers, a directory
+            holding another campaign or this one with other inputs (the robot's files, the
+            package's version, the settings: the message names what changed), a directory
+            another process is writing (the message names its pid).
+        LogError: a chunk file that is corrupted or truncated (its checksum does not match).
+        ModelError: a worker whose robot differs from the one the campaign was started with.
         CalibrationError: the runs cannot support the target rate.
     """
     t_start = time.perf_counter()
     out = Path(out)
     cal_file = None if calibration is None else str(Path(calibration).resolve())
+    # the robot as its files are now (this process may hold one loaded before they changed)
+    robot_id = robot_identity(load_robot(config.robot))
+    robot_sha256 = robot_id["sha256"]
+    n = campaign_robot(config.robot, expect=robot_sha256).n
     given = preflight(config, calibration)
-    _check_state(out, config, cal_file)
-    n = campaign_robot(config.robot).n
+    record = campaign_record(config, cal_file, robot_id)  # what the numbers depend on
+    _check_directory(out, record)  # before anything is written
+    fresh = not out.exists()  # made by this call: removed again if it fails before any chunk is written
+    with campaign_lock(out):
+        try:
+            _check_directory(out, record)  # again, now that no other process writes here
+            remove_stale_temporaries(out, out / _STATE, out / _RUNS)
+            result = _run_locked(config, out, record, given, scheduler, workers, progress, n, robot_sha256, fresh)
+        except BaseException:
+            if fresh and out.exists() and not _chunk_files(out):  # still held: nobody else writes it
+                shutil.rmtree(out, ignore_errors=True)
+            raise
+    result = replace(result, wall_time=time.perf_counter() - t_start)
+    if report:
+        from .report import write_report
+
+        write_report(result)
+    return result
+
+
+def _run_locked(
+    config: CampaignConfig, out: Path, record: dict[str, Any], given: Calibration | None, scheduler: str,
+    workers: int | None, progress: bool, n: int, robot_sha256: str, fresh: bool,
+) -> CampaignResult:
+    """The campaign, in a directory this process holds (:func:`run_campaign`)."""
     plan = chunks(config)
-    fresh = not out.exists()  # made by this call: removed again if the runs cannot be calibrated
     with open_client(scheduler, workers) as client:
         nworkers = _worker_count(client)
-        out.mkdir(parents=True, exist_ok=True)
         state, runs_dir = out / _STATE, out / _RUNS
-        state.mkdir(exist_ok=True)
+        state.mkdir(parents=True, exist_ok=True)
         runs_dir.mkdir(exist_ok=True)
-        _atomic_write(out / "campaign.json", lambda p: p.write_text(json.dumps(
-            {"config": config.to_dict(), "calibration_file": cal_file}, indent=2) + "\n"))
+        _write_if_changed(out / "campaign.json", json.dumps(record, indent=2) + "\n")
         bar = None
         if progress:
             from tqdm.auto import tqdm
@@ -311,7 +443,8 @@ def run_campaign(
 
         # phase 1: collision-free runs
         free_path = lambda c: state / f"free-{c:05d}.npz"  # noqa: E731
-        todo = [(c, (config, "free", runs)) for c, runs in enumerate(plan) if not free_path(c).exists()]
+        todo = [(c, (config, "free", runs, None, robot_sha256)) for c, runs in enumerate(plan)
+                if not free_path(c).exists()]
         advance(sum(len(plan[c]) for c in range(len(plan)) if free_path(c).exists()))
 
         def save_free(c: int, res: dict) -> None:
@@ -319,14 +452,15 @@ def run_campaign(
             def write(p: Path) -> None:
                 with open(p, "wb") as fh:
                     np.savez(fh, runs=res["runs"], seeds=res["seeds"], counts=res["counts"], peaks=res["peaks"])
-            _atomic_write(free_path(c), write)
+            write_checked(free_path(c), write)
             simulated += res["simulated"]
             advance(len(res["runs"]))
 
         t0 = time.perf_counter()
         _map(client, todo, save_free)
         sim_wall += time.perf_counter() - t0 if todo else 0.0
-        free = [np.load(free_path(c)) for c in range(len(plan))]
+        free = [_read_free(free_path(c), runs, [run_seeds(config.seed, i)[2] for i in runs], 1 + 3 * n)
+                for c, runs in enumerate(plan)]
         peaks = np.concatenate([f["peaks"] for f in free])
         counts = np.concatenate([f["counts"] for f in free])
 
@@ -335,6 +469,7 @@ def run_campaign(
         if given is not None:
             cal = given
         elif cal_path.exists():  # resumed: the thresholds the finished chunks were evaluated at
+            read_checked(cal_path)
             cal = load_calibration(cal_path)
         else:
             try:
@@ -347,7 +482,7 @@ def run_campaign(
                 if fresh:
                     shutil.rmtree(out, ignore_errors=True)
                 raise
-            _atomic_write(cal_path, cal.write)
+            write_checked(cal_path, cal.write)
         eps = {k: list(v.thresholds) for k, v in cal.detectors.items()}
         eps_arr = {k: np.asarray(v) for k, v in eps.items()}
 
@@ -361,17 +496,18 @@ def run_campaign(
             for i, run in enumerate(f["runs"]):
                 draw = draw_run(config, int(run))
                 rows.extend(free_run_rows(config, draw, f["peaks"][offsets[i] : offsets[i + 1]], n, eps_arr))
-            _atomic_write(path, lambda p, rows=rows: _frame(rows).to_parquet(p, index=False))
+            write_checked(path, lambda p, rows=rows: _frame(rows).to_parquet(p, index=False))
 
         # phase 2: runs with contacts
         if config.contacts == "random":
             contact_path = lambda c: runs_dir / f"contact-{c:05d}.parquet"  # noqa: E731
-            todo = [(c, (config, "contact", runs, eps)) for c, runs in enumerate(plan) if not contact_path(c).exists()]
+            todo = [(c, (config, "contact", runs, eps, robot_sha256)) for c, runs in enumerate(plan)
+                    if not contact_path(c).exists()]
             advance(sum(len(plan[c]) for c in range(len(plan)) if contact_path(c).exists()))
 
             def save_contact(c: int, res: dict) -> None:
                 nonlocal simulated
-                _atomic_write(contact_path(c), lambda p: _frame(res["rows"]).to_parquet(p, index=False))
+                write_checked(contact_path(c), lambda p: _frame(res["rows"]).to_parquet(p, index=False))
                 simulated += res["simulated"]
                 advance(len(plan[c]))
 
@@ -381,11 +517,6 @@ def run_campaign(
         if bar is not None:
             bar.close()
     rows = read_runs(out)
-    _atomic_write(out / "calibration.json", cal.write)
-    result = CampaignResult(config, out, cal, rows, simulated, time.perf_counter() - t_start, sim_wall, nworkers)
-    if report:
-        from .report import write_report
-
-        write_report(result)
-    return result
-
+    # unchanged (a finished campaign run again): not rewritten; the fits' blocks are kept either way
+    _write_if_changed(out / "calibration.json", json.dumps(cal.to_dict(), indent=2) + "\n")
+    return CampaignResult(config, out, cal, rows, simulated, 0.0, sim_wall, nworkers)
