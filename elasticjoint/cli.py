@@ -72,7 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="Monte-Carlo campaign: random contacts, thresholds for a false-alarm rate, ROC and delays",
         description="Random runs with contacts and their collision-free twins, in chunks on a Dask cluster; "
         "writes DIR/runs.parquet, DIR/calibration.json, DIR/roc.png, DIR/delays.png and DIR/report.md. "
-        "Started again with the same settings, a campaign resumes where it stopped. A cluster: start "
+        "Started again with the same settings, a campaign resumes where it stopped; one process at a time "
+        "writes DIR, and a resume whose settings, package version or robot files (URDF, sidecar, meshes) changed "
+        "is refused, naming what changed. A cluster: start "
         "'dask scheduler' on one machine and 'dask worker tcp://HOST:8786' on each, then pass "
         "--scheduler tcp://HOST:8786.",
     )

@@ -167,6 +167,38 @@ BAD_INPUTS: tuple[BadInput, ...] = (
     BadInput("a URDF link name or robot name with `<`, `&` or `|` in a campaign's report.md", None,
              "written as Markdown text (`&lt;`, `&amp;`, `\\|`): no HTML, no extra table column",
              "tests/test_replay_security.py::test_campaign_report_cells_are_text_not_html_nor_columns"),
+    BadInput("a second `elasticjoint campaign` on a `--out` another process is writing (a killed one's lock "
+             "does not block)", ParameterError, "is being written by another campaign process (pid",
+             "tests/test_campaign_integrity.py::"
+             "test_a_second_process_fails_at_once_naming_the_pid_and_a_killed_ones_lock_does_not_block"),
+    BadInput("a campaign resumed after its robot's sidecar changed (stiffness 9000 -> 3000)", ParameterError,
+             "robot joint_stiffness: [9000, 9000, 9000] -> [3000, 3000, 3000]",
+             "tests/test_campaign_integrity.py::test_a_resume_after_the_sidecar_changed_is_refused_naming_what_changed"),
+    BadInput("a campaign resumed with another URDF, package version or setting", ParameterError,
+             "holds another campaign, or this one with other inputs",
+             "tests/test_campaign_integrity.py::test_a_resume_with_another_urdf_version_or_setting_is_refused"),
+    BadInput("a campaign.json that does not record what the campaign depends on, or chunks without one",
+             ParameterError, "what it depends on: not recorded",
+             "tests/test_campaign_integrity.py::"
+             "test_a_campaign_json_without_the_record_or_chunks_without_a_campaign_json_are_refused"),
+    BadInput("a Dask worker whose robot files differ from those the campaign was started with", ModelError,
+             "is not the robot the campaign was started with",
+             "tests/test_campaign_integrity.py::test_a_worker_whose_robot_differs_does_not_simulate"),
+    BadInput("a campaign chunk with 100 bytes overwritten, or a truncated .npz or .parquet chunk", LogError,
+             "this campaign file is corrupted",
+             "tests/test_campaign_integrity.py::test_a_corrupted_or_truncated_chunk_is_refused_naming_the_file"),
+    BadInput("a campaign chunk without its checksum, or another chunk's file in its place", LogError,
+             "delete it to recompute it",
+             "tests/test_campaign_integrity.py::test_a_chunk_without_its_checksum_or_of_other_runs_is_refused"),
+    BadInput("a finished campaign run again", None,
+             "calibration.json kept as it was, with its `fit` blocks (tail parameters and intervals)",
+             "tests/test_campaign_integrity.py::test_a_finished_campaign_run_again_keeps_calibration_json_and_its_fits"),
+    BadInput("`campaign --calibration` with a threshold NaN, -1, inf or 0", ParameterError,
+             "every threshold must be a finite number > 0",
+             "tests/test_campaign_integrity.py::test_calibration_thresholds_that_are_not_positive_numbers_are_refused"),
+    BadInput("`campaign --calibration` with a detector's threshold missing", ParameterError,
+             "has no threshold",
+             "tests/test_campaign_integrity.py::test_calibration_thresholds_that_are_not_positive_numbers_are_refused"),
 )
 
 _BY_TEST: dict[str, list[BadInput]] = {}

@@ -12,7 +12,9 @@ cluster -> calibrated thresholds -> evaluation -> figures and report:
 * :mod:`~elasticjoint.campaigns.evaluation`: detection, delay, false alarms,
   isolation, identification, ROC.
 * :mod:`~elasticjoint.campaigns.runner`: :func:`run_campaign`, chunks through
-  the batch engine on ``dask.distributed`` (imported only when a cluster is used).
+  the batch engine on ``dask.distributed`` (imported only when a cluster is used);
+  :mod:`~elasticjoint.campaigns.integrity`: the directory's lock, the record of
+  what a campaign depends on, the chunks' checksums.
 * :mod:`~elasticjoint.campaigns.report`: figures and Markdown;
   :mod:`~elasticjoint.campaigns.docs`: ``docs/CAMPAIGNS.md``.
 """
