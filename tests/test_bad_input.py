@@ -50,18 +50,21 @@ class BadInput:
 
     Attributes:
         name: the input class, as a reader would describe it.
-        error: the exception class it gets (a warning class for a warned run).
-        excerpt: a piece of the message, as the test finds it.
+        error: the exception class it gets (a warning class for a warned run), or None for an
+            input that is legal and is kept harmless (``excerpt`` then says how).
+        excerpt: a piece of the message, as the test finds it; or, without an error, what the input gets.
         test_id: the pytest node of the test that checks it.
     """
 
     name: str
-    error: type
+    error: type | None
     excerpt: str
     test_id: str
 
     @property
     def what_it_gets(self) -> str:
+        if self.error is None:
+            return f"accepted: {self.excerpt}"
         return f"`{self.error.__name__}`: “{self.excerpt}”"
 
 
@@ -156,6 +159,46 @@ BAD_INPUTS: tuple[BadInput, ...] = (
              "cannot read", "tests/test_properties.py::test_a_corrupted_robot_log_is_refused_or_read_as_written"),
     BadInput("random sidecar TOML values (wrong type, negative, NaN, missing, unknown key)", ParameterError,
              "must be a number", "tests/test_properties.py::test_a_sidecar_is_refused_naming_the_key_or_loaded_as_written"),
+    # the issue "Trust on a user's own robot and data": scripts from names, campaigns that mix
+    BadInput("a URDF robot name, link name or log contact label holding `</script><script>...` or `<img onerror>`",
+             None, "written as text (HTML-escaped in the page, a `<`/`>`/`&`-escaped JSON string in its script): "
+             "nothing runs in Chromium, the name shows as the title",
+             "tests/viz/test_replay_security.py::test_in_chromium_no_script_runs_and_the_names_show_as_text"),
+    BadInput("a URDF link name or robot name with `<`, `&` or `|` in a campaign's report.md", None,
+             "written as Markdown text (`&lt;`, `&amp;`, `\\|`): no HTML, no extra table column",
+             "tests/viz/test_replay_security.py::test_campaign_report_cells_are_text_not_html_nor_columns"),
+    BadInput("a second `elasticjoint campaign` on a `--out` another process is writing (a killed one's lock "
+             "does not block)", ParameterError, "is being written by another campaign process (pid",
+             "tests/campaigns/test_integrity.py::"
+             "test_a_second_process_fails_at_once_naming_the_pid_and_a_killed_ones_lock_does_not_block"),
+    BadInput("a campaign resumed after its robot's sidecar changed (stiffness 9000 -> 3000)", ParameterError,
+             "robot joint_stiffness: [9000, 9000, 9000] -> [3000, 3000, 3000]",
+             "tests/campaigns/test_integrity.py::test_a_resume_after_the_sidecar_changed_is_refused_naming_what_changed"),
+    BadInput("a campaign resumed with another URDF, package version or setting", ParameterError,
+             "holds another campaign, or this one with other inputs",
+             "tests/campaigns/test_integrity.py::test_a_resume_with_another_urdf_version_or_setting_is_refused"),
+    BadInput("a campaign.json that does not record what the campaign depends on, or chunks without one",
+             ParameterError, "what it depends on: not recorded",
+             "tests/campaigns/test_integrity.py::"
+             "test_a_campaign_json_without_the_record_or_chunks_without_a_campaign_json_are_refused"),
+    BadInput("a Dask worker whose robot files differ from those the campaign was started with", ModelError,
+             "is not the robot the campaign was started with",
+             "tests/campaigns/test_integrity.py::test_a_worker_whose_robot_differs_does_not_simulate"),
+    BadInput("a campaign chunk with 100 bytes overwritten, or a truncated .npz or .parquet chunk", LogError,
+             "this campaign file is corrupted",
+             "tests/campaigns/test_integrity.py::test_a_corrupted_or_truncated_chunk_is_refused_naming_the_file"),
+    BadInput("a campaign chunk without its checksum, or another chunk's file in its place", LogError,
+             "delete it to recompute it",
+             "tests/campaigns/test_integrity.py::test_a_chunk_without_its_checksum_or_of_other_runs_is_refused"),
+    BadInput("a finished campaign run again", None,
+             "calibration.json kept as it was, with its `fit` blocks (tail parameters and intervals)",
+             "tests/campaigns/test_integrity.py::test_a_finished_campaign_run_again_keeps_calibration_json_and_its_fits"),
+    BadInput("`campaign --calibration` with a threshold NaN, -1, inf or 0", ParameterError,
+             "every threshold must be a finite number > 0",
+             "tests/campaigns/test_integrity.py::test_calibration_thresholds_that_are_not_positive_numbers_are_refused"),
+    BadInput("`campaign --calibration` with a detector's threshold missing", ParameterError,
+             "has no threshold",
+             "tests/campaigns/test_integrity.py::test_calibration_thresholds_that_are_not_positive_numbers_are_refused"),
 )
 
 _BY_TEST: dict[str, list[BadInput]] = {}
